@@ -1,0 +1,37 @@
+# gdls_ik — `make demo` runs the main job, `make test` the tests. Both create .venv on first use.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+# ament_index_python (as `ros2 run` uses it) finds the package through the venv prefix.
+export AMENT_PREFIX_PATH := $(abspath $(VENV))
+# A private DDS domain for anything this Makefile starts: never talk to other ROS graphs on the network.
+export ROS_DOMAIN_ID ?= 77
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+.PHONY: venv demo test lint bench clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -r requirements.txt
+	$(BIN)/pip install --quiet --no-deps -e .
+	touch $(STAMP)
+
+demo: venv
+	$(BIN)/gdls-compare --trajectory irb2000_1
+
+lint: venv
+	$(BIN)/ruff check .
+
+# pytest exits 5 when it collects nothing: make treats any non-zero exit as a failure.
+test: venv lint
+	$(BIN)/pytest -q
+
+bench: venv
+	$(BIN)/python bench/step.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

@@ -1,0 +1,20 @@
+"""Damped least squares with a constant damping factor (eq. 5–7; Wampler 1986, Nakamura & Hanafusa 1986).
+
+Minimises ‖J q̇ − Ẋ‖² + λ²‖q̇‖²:
+
+    q̇* = Jᵀ (J Jᵀ + λ² I)⁻¹ Ẋ = Σ_i σ_i / (σ_i² + λ²) · V_i U_iᵀ Ẋ,     λ_i = λ_max for every i.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gdls_ik.methods.method import Array, Method
+
+
+def damping(sigma: Array, lambda_max: Array, epsilon: Array, smallest_only: bool = True) -> Array:
+    """λ_i = λ_max."""
+    return np.broadcast_to(lambda_max, sigma.shape).astype(float)
+
+
+METHOD = Method("dls", ("lambda_max",), damping, "Wampler 1986; paper eq. 5-7 (constant lambda)")

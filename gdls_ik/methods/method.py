@@ -1,0 +1,32 @@
+"""What a method declares: its name, the parameters it reads, its damping law and its source."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+#: ``damping(sigma, lambda_max, epsilon, smallest_only) -> lambda``. ``sigma`` is ``(..., m)`` in descending
+#: order; the scalars broadcast as ``(..., 1)`` so one call can hold many parameter sets (the tuner's).
+DampingLaw = Callable[[Array, Array, Array, bool], Array]
+
+
+@dataclass(frozen=True)
+class Method:
+    """An inverse-velocity method.
+
+    Attributes:
+        name: registry key (``gdls``, ``dls``, …).
+        parameters: the parameters it reads among ``lambda_max``, ``epsilon``, ``gamma_max``, ``cdls_scope``.
+        damping: the damping law λ_i(σ); None for ``sdls``, which clamps instead of damping.
+        reference: the source and equation.
+    """
+
+    name: str
+    parameters: tuple[str, ...]
+    damping: DampingLaw | None
+    reference: str

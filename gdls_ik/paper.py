@@ -1,0 +1,26 @@
+"""The paper's method parameters per robot (``config/paper_parameters.yaml``) as resolvers."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+
+from gdls_ik.exceptions import InvalidParameterError
+from gdls_ik.methods import METHODS
+from gdls_ik.resolver import Resolver
+from gdls_ik.robot import config_dir
+
+
+def paper_parameters(robot: str) -> dict[str, Any]:
+    """``{"max_joint_velocity": Δ, method: {parameter: value}}`` for ``robot`` (``irb2000`` or ``amtec``)."""
+    table = yaml.safe_load((config_dir() / "paper_parameters.yaml").read_text())
+    if robot not in table:
+        raise InvalidParameterError(f"the paper gives no parameters for {robot!r}; it has {', '.join(table)}")
+    return table[robot]
+
+
+def paper_resolvers(robot: str, methods: tuple[str, ...] = tuple(METHODS)) -> list[Resolver]:
+    """One resolver per method with the paper's parameters for ``robot``."""
+    table = paper_parameters(robot)
+    return [Resolver(m, **table.get(m, {})) for m in methods]

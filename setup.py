@@ -1,0 +1,54 @@
+"""ament_python package gdls_ik: `colcon build` on a ROS 2 install, `pip install -e .` in a venv."""
+
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = "gdls_ik"
+HERE = Path(__file__).parent
+
+
+def config_files() -> list[tuple[str, list[str]]]:
+    """Every file under config/, installed to share/gdls_ik/config/ keeping sub-folders."""
+    groups: dict[str, list[str]] = {}
+    for path in sorted((HERE / "config").rglob("*")):
+        if path.is_file():
+            rel = path.relative_to(HERE)
+            groups.setdefault(f"share/{PACKAGE}/{rel.parent.as_posix()}", []).append(rel.as_posix())
+    return sorted(groups.items())
+
+
+# The same executables under the ros2 run name and a gdls- prefixed venv name.
+ENTRY_POINTS = {
+    "ik_node": "gdls_ik.ros.ik_node:main",
+    "sim_arm": "gdls_ik.ros.sim_arm:main",
+    "twist_player": "gdls_ik.ros.twist_player:main",
+    "tune": "gdls_ik.tuning.cli:main",
+    "study": "gdls_ik.study.cli:main",
+    "review": "gdls_ik.review.cli:main",
+    "demo": "gdls_ik.ros.demo:main",
+    "compare": "gdls_ik.compare:main",
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "bench"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        *config_files(),
+    ],
+    package_data={PACKAGE: ["py.typed"]},
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml"],
+    zip_safe=True,
+    maintainer="gdls_ik maintainers",
+    maintainer_email="maintainers@gdls-ik.invalid",
+    description="Singularity-robust velocity IK: Gaussian damped least squares tuned by a GA.",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    entry_points={
+        "console_scripts": [f"{name}={target}" for name, target in ENTRY_POINTS.items()]
+        + [f"gdls-{name.replace('_', '-')}={target}" for name, target in ENTRY_POINTS.items()],
+    },
+)

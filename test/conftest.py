@@ -1,0 +1,25 @@
+"""Shared fixtures: the built-in robots and a seeded random generator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gdls_ik import builtin_robots, load_robot
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261212)
+
+
+@pytest.fixture(params=builtin_robots())
+def robot(request: pytest.FixtureRequest):
+    return load_robot(request.param)
+
+
+def random_configurations(robot, rng: np.random.Generator, count: int) -> np.ndarray:
+    """Configurations inside the joint limits (clipped to ±π where a joint has none)."""
+    lower = np.maximum(robot.lower, -np.pi)
+    upper = np.minimum(robot.upper, np.pi)
+    return rng.uniform(lower, upper, size=(count, robot.dof))

@@ -1,0 +1,97 @@
+"""Forward kinematics and Jacobians: finite differences, single vs batch paths, singular configurations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_configurations
+
+from gdls_ik import InvalidInputError, load_robot
+from gdls_ik.transforms import orientation_error, rotation_exp, rotation_log
+
+
+def finite_difference_jacobian(robot, q: np.ndarray, step: float = 1e-6) -> np.ndarray:
+    """Central differences of ``forward``: position directly, orientation through the log map."""
+    columns = []
+    for k in range(robot.dof):
+        dq = np.zeros(robot.dof)
+        dq[k] = step
+        plus, minus = robot.forward(q + dq), robot.forward(q - dq)
+        linear = (plus[:3, 3] - minus[:3, 3]) / (2 * step)
+        # ω such that R(q+h) = exp(2h·ω)·R(q−h), in the base frame
+        angular = rotation_log(plus[:3, :3] @ minus[:3, :3].T) / (2 * step)
+        columns.append(np.concatenate([linear, angular]))
+    return np.array(columns).T
+
+
+def test_jacobian_matches_finite_differences(robot, rng):
+    for q in random_configurations(robot, rng, 5):
+        analytic = robot.jacobian(q)
+        numeric = finite_difference_jacobian(robot, q)
+        np.testing.assert_allclose(analytic, numeric, atol=1e-7, err_msg=f"{robot.name} at {q}")
+
+
+def test_single_and_batch_paths_agree(robot, rng):
+    q = random_configurations(robot, rng, 64)
+    poses, jacobians = robot.forward_and_jacobian(q)
+    assert poses.shape == (64, 4, 4)
+    assert jacobians.shape == (64, 6, robot.dof)
+    for i in range(0, 64, 9):
+        pose, jac = robot.forward_and_jacobian(q[i])  # Pinocchio
+        np.testing.assert_allclose(pose, poses[i], atol=1e-12)
+        np.testing.assert_allclose(jac, jacobians[i], atol=1e-12)
+
+
+def test_large_batch_split_over_threads_matches_small_batches(rng):
+    robot = load_robot("panda")
+    q = random_configurations(robot, rng, 5000)
+    poses, jacobians = robot.forward_and_jacobian(q)
+    for lo in (0, 2499, 2500, 4999):
+        pose, jac = robot.chain.forward_and_jacobian(q[lo : lo + 1])
+        np.testing.assert_allclose(poses[lo], pose[0], atol=1e-14)
+        np.testing.assert_allclose(jacobians[lo], jac[0], atol=1e-14)
+
+
+def test_pose_is_a_rigid_transform(robot, rng):
+    poses = robot.forward(random_configurations(robot, rng, 20))
+    rotations = poses[:, :3, :3]
+    np.testing.assert_allclose(rotations @ np.swapaxes(rotations, 1, 2), np.broadcast_to(np.eye(3), (20, 3, 3)), atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(rotations), 1.0, atol=1e-12)
+    np.testing.assert_array_equal(poses[:, 3], np.broadcast_to([0, 0, 0, 1.0], (20, 4)))
+
+
+def test_irb2000_wrist_singularity():
+    robot = load_robot("irb2000")
+    singular = np.array([0, np.pi / 12, -np.pi / 2, 0, 0, 0])
+    sigma = np.linalg.svd(robot.jacobian(singular), compute_uv=False)
+    assert sigma[-1] < 1e-9
+    assert sigma[-2] > 0.1  # exactly one direction lost
+    away = np.linalg.svd(robot.jacobian(singular + np.array([0, 0, 0, 0, 0.3, 0])), compute_uv=False)
+    assert away[-1] > 0.05
+
+
+def test_amtec_has_no_tool_offset():
+    """Table 3 ends at the wrist centre: joints 5–7 cannot move the tool point."""
+    robot = load_robot("amtec")
+    jac = robot.jacobian(np.array([0.1, -0.3, 0.2, 1.2, 0.4, 0.5, -0.2]))
+    np.testing.assert_allclose(jac[:3, 4:], 0.0, atol=1e-15)
+    assert np.linalg.norm(jac[:3, :4]) > 0.1
+
+
+@pytest.mark.parametrize("bad", [np.zeros(5), np.zeros((3, 7)), np.array([0, 0, np.nan, 0, 0, 0]), [0, 0, 0, np.inf, 0, 0]])
+def test_bad_configurations_are_rejected(bad):
+    robot = load_robot("irb2000")
+    with pytest.raises(InvalidInputError):
+        robot.forward_and_jacobian(np.asarray(bad, dtype=float))
+
+
+def test_rotation_log_and_exp_are_inverse(rng):
+    vectors = rng.normal(size=(200, 3))
+    vectors *= (rng.uniform(0, np.pi - 1e-3, 200) / np.linalg.norm(vectors, axis=1))[:, None]
+    vectors[:3] = [[0, 0, 0], [1e-12, 0, 0], [0, np.pi - 1e-9, 0]]
+    np.testing.assert_allclose(rotation_log(rotation_exp(vectors)), vectors, atol=1e-7)
+    # orientation error is zero for equal rotations and antisymmetric
+    r = rotation_exp(vectors[3:10])
+    s = rotation_exp(vectors[10:17])
+    np.testing.assert_allclose(orientation_error(r, r), 0.0, atol=1e-12)
+    np.testing.assert_allclose(orientation_error(r, s), -orientation_error(s, r), atol=1e-9)
