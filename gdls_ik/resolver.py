@@ -31,7 +31,7 @@ from gdls_ik.solution import Solution
 Array = NDArray[np.float64]
 
 TWIST_DIM = 6
-CDLS_SCOPES = ("smallest", "all")
+CDLS_SCOPES = ("smallest", "singular", "all")
 #: Defaults: the paper's G-DLS parameters for the IRB 2000, Buss & Kim's γ_max.
 DEFAULTS: dict[str, Any] = {
     "lambda_max": 0.09,
@@ -108,7 +108,7 @@ class Resolver:
         sigma = np.asarray(sigma, dtype=float)
         if self.method.damping is None:
             return np.zeros_like(sigma)
-        return self.method.damping(sigma, *self._columns(sigma.ndim), self.cdls_scope == "smallest")
+        return self.method.damping(sigma, *self._columns(sigma.ndim), self.cdls_scope)
 
     def _columns(self, ndim: int) -> tuple[Any, Any]:
         """lambda_max, epsilon shaped to broadcast against ``(..., m)``."""
@@ -161,7 +161,7 @@ class Resolver:
         sigma = np.sqrt(sigma2)
         if self.method.damping is None:
             return self._sdls(jac, xdot, sigma, u)
-        lam = self.method.damping(sigma, self.lambda_max, self.epsilon, self.cdls_scope == "smallest")
+        lam = self.method.damping(sigma, self.lambda_max, self.epsilon, self.cdls_scope)
         d = sigma2 + lam * lam
         tol = self.rcond * self.rcond * sigma2[0]
         if d.min() > tol:
@@ -190,7 +190,7 @@ class Resolver:
         sigma = np.sqrt(sigma2)
         if self.method.damping is None:
             return self._sdls(jac, xdot, sigma, u)
-        lam = self.method.damping(sigma, *self._columns(2), self.cdls_scope == "smallest")
+        lam = self.method.damping(sigma, *self._columns(2), self.cdls_scope)
         d = sigma2 + lam * lam
         keep = d > self.rcond * self.rcond * sigma2[:, :1]
         h = np.divide(1.0, d, out=np.zeros_like(d), where=keep)

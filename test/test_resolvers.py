@@ -130,6 +130,10 @@ def test_damping_is_continuous_for_gaussian_laws_and_cornered_for_piecewise_ones
     # only the smallest direction is damped by cdls; 'all' damps every one
     assert np.all(Resolver("cdls").damping(grid[:10])[:, :5] == 0.0)
     assert np.all(Resolver("cdls", cdls_scope="all").damping(grid[:10])[:, :5] > 0.0)
+    # 'singular' (KDL's wdls) damps the directions below ε with the λ of σ_min
+    two_small = np.array([[1.0, 1.0, 1.0, 1.0, 0.02, 0.01]])
+    lam = Resolver("cdls", lambda_max=0.04, epsilon=0.04, cdls_scope="singular").damping(two_small)[0]
+    np.testing.assert_allclose(lam, [0, 0, 0, 0, 0.04 * np.sqrt(1 - 0.25**2), 0.04 * np.sqrt(1 - 0.25**2)])
     # nakamura switches on below w_0 with a corner too
     lam = Resolver("nakamura", lambda_max=lambda_max, epsilon=0.02).damping(grid)[:, 0]
     assert lam[sigma >= 0.02].max() == 0.0 and lam[0] == pytest.approx(lambda_max)

@@ -12,7 +12,7 @@ import numpy as np
 from gdls_ik.methods.method import Array, Method
 
 
-def damping(sigma: Array, lambda_max: Array, epsilon: Array, smallest_only: bool = True) -> Array:
+def damping(sigma: Array, lambda_max: Array, epsilon: Array, scope: str = "smallest") -> Array:
     """λ_i = λ_max·exp(−(σ_min/ε)²)."""
     lam = lambda_max * np.exp(np.square(sigma[..., -1:]) * (-1.0 / (epsilon * epsilon)))
     return np.broadcast_to(lam, sigma.shape).astype(float)

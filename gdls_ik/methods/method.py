@@ -10,9 +10,10 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-#: ``damping(sigma, lambda_max, epsilon, smallest_only) -> lambda``. ``sigma`` is ``(..., m)`` in descending
-#: order; the scalars broadcast as ``(..., 1)`` so one call can hold many parameter sets (the tuner's).
-DampingLaw = Callable[[Array, Array, Array, bool], Array]
+#: ``damping(sigma, lambda_max, epsilon, scope) -> lambda``. ``sigma`` is ``(..., m)`` in descending order;
+#: the scalars broadcast as ``(..., 1)`` so one call can hold many parameter sets (the tuner's). ``scope`` is
+#: ``cdls_scope``, read by cdls only.
+DampingLaw = Callable[[Array, Array, Array, str], Array]
 
 
 @dataclass(frozen=True)

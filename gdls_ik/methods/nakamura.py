@@ -13,7 +13,7 @@ import numpy as np
 from gdls_ik.methods.method import Array, Method
 
 
-def damping(sigma: Array, lambda_max: Array, epsilon: Array, smallest_only: bool = True) -> Array:
+def damping(sigma: Array, lambda_max: Array, epsilon: Array, scope: str = "smallest") -> Array:
     """λ_i = λ_max·(1 − w/w_0)² below the threshold w_0 = ``epsilon``."""
     w = np.prod(sigma, axis=-1, keepdims=True)
     lam = lambda_max * np.clip(1.0 - w / epsilon, 0.0, None) ** 2

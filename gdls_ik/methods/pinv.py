@@ -12,7 +12,7 @@ import numpy as np
 from gdls_ik.methods.method import Array, Method
 
 
-def damping(sigma: Array, lambda_max: Array, epsilon: Array, smallest_only: bool = True) -> Array:
+def damping(sigma: Array, lambda_max: Array, epsilon: Array, scope: str = "smallest") -> Array:
     """λ_i = 0."""
     return np.zeros_like(sigma)
 
