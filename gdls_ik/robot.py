@@ -66,6 +66,7 @@ class Robot:
     home: Array | None = None
     description: str = ""
     _single: PinocchioKinematics = field(init=False, repr=False, compare=False)
+    _single_shape: tuple[int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = self.chain.dof
@@ -79,6 +80,7 @@ class Robot:
             raise RobotModelError(f"{self.name}: {len(self.joint_names)} joint names for {n} joints")
         object.__setattr__(self, "joint_names", tuple(self.joint_names))
         object.__setattr__(self, "_single", PinocchioKinematics(self.chain))
+        object.__setattr__(self, "_single_shape", (n,))
 
     @property
     def dof(self) -> int:
@@ -94,7 +96,7 @@ class Robot:
         q = np.asarray(q, dtype=float)
         if q.ndim == 1:
             # q·q is one BLAS call and is NaN/inf whenever q has a NaN or inf.
-            if q.shape != (self.dof,) or not math.isfinite(q @ q):
+            if q.shape != self._single_shape or not math.isfinite(q @ q):
                 raise InvalidInputError(f"q must be {self.dof} finite numbers, got {q!r}")
             return self._single.forward_and_jacobian(q)
         return self.chain.forward_and_jacobian(q)
