@@ -1,0 +1,80 @@
+"""The review's printed summary of one recording, and the side-by-side table of ``--compare``."""
+
+from __future__ import annotations
+
+from gdls_ik.review.analysis import Analysis
+from gdls_ik.study.tables import COLUMNS
+
+
+def _parameters(analysis: Analysis) -> str:
+    p = analysis.parameters
+    if not p:
+        return "unknown (no ik_parameters metadata)"
+    keys = ("lambda_max", "epsilon") if p.get("method") != "sdls" else ("gamma_max",)
+    shown = ", ".join(f"{k} {p[k]:g}" for k in keys if isinstance(p.get(k), (int, float)))
+    extra = ", ".join(f"{k} {p[k]:g}" for k in ("max_joint_velocity", "rate_hz") if isinstance(p.get(k), (int, float)))
+    return f"{p.get('method', '?')} ({shown}); {extra}"
+
+
+def summary_text(analysis: Analysis) -> str:
+    """Human-readable summary: file, run, topics and rates, q̇, status codes, tracking error, stale commands."""
+    rec = analysis.recording
+    meta = rec.metadata
+    state = "complete" if rec.complete else "TRUNCATED (no footer: the writer did not finish; read up to the tear)"
+    lines = [
+        f"recording  {rec.path}",
+        f"file       {state}; profile {rec.profile or '?'}, written by {rec.library or '?'}",
+        f"robot      {meta.get('robot', '?')}; trajectory {meta.get('trajectory') or '—'}; started {meta.get('started_at', '?')}",
+        f"ik_node    {_parameters(analysis)}",
+        f"duration   {analysis.duration:.3f} s (first to last message)",
+        "",
+        f"{'topic':<28} {'type':<36} {'count':>7} {'rate Hz':>9}",
+    ]
+    for t in analysis.topics:
+        lines.append(f"{t.name:<28} {t.type:<36} {t.count:>7} {t.rate_hz:>9.1f}")
+    lines.append("")
+    m = analysis.metrics
+    delta = analysis.max_joint_velocity
+    if m is not None:
+        lines += [
+            f"peak ‖q̇‖   {m.peak_qdot_norm:.3f} rad/s (Δ = {delta:g}); above Δ for {m.time_above_limit:.2f} s",
+            f"‖ė_x‖      peak {m.peak_cartesian_error:.4f}, ∫‖ė_x‖dt {m.integral_cartesian_error:.4f}; "
+            f"damped for {m.time_damped:.2f} s",
+            f"peak q̈     {m.peak_joint_acceleration:.3g} rad/s² (largest per-cycle jump of a joint's q̇ / step)",
+        ]
+        if len(analysis.trace.error_times):
+            lines.append(
+                f"tracking   max {m.max_position_error_mm:.2f} mm / {m.max_orientation_error:.4f} rad, "
+                f"final {m.final_position_error_mm:.3f} mm / {m.final_orientation_error:.2g} rad — {analysis.tracking}"
+            )
+        else:
+            lines.append("tracking   not recomputed (no joint states with the model's joints, or no reference)")
+    else:
+        lines.append("no per-cycle series (see notes)")
+    if analysis.status_time:
+        total = sum(analysis.status_time.values())
+        parts = ", ".join(f"{k} {v:.2f} s ({100 * v / total:.0f} %)" for k, v in analysis.status_time.items())
+        lines.append(f"status     {parts}")
+    else:
+        lines.append("status     no ik_node status recorded")
+    if analysis.stale_events:
+        events = "; ".join(f"at {s:.2f} s for {d:.3f} s" for s, d in analysis.stale_events)
+        lines.append(f"stale      {len(analysis.stale_events)} STALE_COMMAND episode(s): {events}")
+    else:
+        lines.append("stale      no STALE_COMMAND episode")
+    if analysis.command_gaps:
+        gaps = "; ".join(f"at {s:.2f} s ({d * 1000:.0f} ms)" for s, d in analysis.command_gaps[:10])
+        more = f" (+{len(analysis.command_gaps) - 10} more)" if len(analysis.command_gaps) > 10 else ""
+        lines.append(f"gaps       {len(analysis.command_gaps)} twist gap(s) > command_timeout: {gaps}{more}")
+    for note in [*rec.problems, *analysis.notes]:
+        lines.append(f"note       {note}")
+    return "\n".join(lines)
+
+
+def compare_text(a: Analysis, b: Analysis, label_a: str, label_b: str) -> str:
+    """The study's metrics of two runs side by side."""
+    lines = [f"{'metric':<18} {label_a:>22} {label_b:>22}"]
+    for header, key, fmt in COLUMNS:
+        values = [fmt.format(getattr(x.metrics, key)) if x.metrics else "—" for x in (a, b)]
+        lines.append(f"{header:<18} {values[0]:>22} {values[1]:>22}")
+    return "\n".join(lines)

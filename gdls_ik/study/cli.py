@@ -1,0 +1,87 @@
+"""``gdls-study``: the paper's section 5 offline — every trajectory, every method, paper and tuned parameters.
+
+gdls-study --out runs/study                         # all four trajectories, both parameter sets
+gdls-study --out /tmp/s --trajectory irb2000_1 --sets paper --no-figures
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.study.output import run_study
+from gdls_ik.study.parameters import ParameterSet, ParameterSetError, paper_set, tuned_path, tuned_set
+from gdls_ik.study.tables import dumps
+from gdls_ik.trajectory import builtin_trajectories, load_trajectory
+
+#: The tuner's objective the ``tuned`` set reads by default (see docs/study.md for why).
+DEFAULT_OBJECTIVE = "trajectory"
+
+
+def _sets(
+    robot: str, names: list[str], objective: str, tuned_file: Path | None, delta: float
+) -> tuple[list[ParameterSet], list[str]]:
+    sets: list[ParameterSet] = []
+    warnings: list[str] = []
+    for name in names:
+        if name == "paper":
+            sets.append(paper_set(robot))
+        elif name == "tuned":
+            try:
+                sets.append(tuned_set(robot, objective, delta, tuned_file))
+            except ParameterSetError as error:
+                warnings.append(f"tuned parameters for {robot} unavailable, case skipped: {error}")
+        else:
+            raise GdlsIkError(f"unknown parameter set {name!r}; choose paper, tuned")
+    return sets, warnings
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="gdls-study", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("runs/study"), help="output folder (default runs/study)")
+    parser.add_argument("--trajectory", action="append", help=f"repeatable; default all of {', '.join(builtin_trajectories())}")
+    parser.add_argument("--sets", default="paper,tuned", help="comma-separated parameter sets (default paper,tuned)")
+    parser.add_argument("--objective", default=DEFAULT_OBJECTIVE, choices=("static", "trajectory"), help="the tuner's objective")
+    parser.add_argument("--tuned", type=Path, default=None, help=f"tuned-parameter file (default {tuned_path()})")
+    parser.add_argument("--no-figures", action="store_true", help="tables only")
+    parser.add_argument("--workers", type=int, default=None, help="processes (default: CPU count)")
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+    names = [s.strip() for s in args.sets.split(",") if s.strip()]
+    jobs = []
+    try:
+        for spec in args.trajectory or builtin_trajectories():
+            trajectory = load_trajectory(spec)
+            sets, warnings = _sets(trajectory.robot, names, args.objective, args.tuned, trajectory.max_joint_velocity)
+            for warning in warnings:
+                print(f"gdls-study: {warning}", file=sys.stderr)
+            if sets:
+                jobs.append((trajectory, sets))
+    except GdlsIkError as error:
+        print(f"gdls-study: {error}", file=sys.stderr)
+        return 2
+    if not jobs:
+        print("gdls-study: nothing to run", file=sys.stderr)
+        return 2
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        print(f"gdls-study: cannot create {args.out}: {error}", file=sys.stderr)
+        return 2
+    outputs, seconds = run_study(jobs, args.out, draw=not args.no_figures, workers=args.workers)
+    markdown = "\n".join(o.markdown for o in outputs)
+    (args.out / "study.md").write_text("# gdls-study\n\n" + markdown)
+    (args.out / "study.json").write_text(dumps([o.data for o in outputs]))
+    print(markdown)
+    figures = sum(1 for o in outputs for f in o.files if f.suffix == ".png")
+    elapsed = time.perf_counter() - start
+    per_job = ", ".join(f"{t.name} {s:.2f} s" for (t, _), s in zip(jobs, seconds, strict=True))
+    print(f"{len(outputs)} cases, {figures} figures in {args.out}/ — {elapsed:.2f} s wall ({per_job})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""The study's tables: one row per method, Markdown for people and JSON for tools (and the review's tests)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from gdls_ik.metrics import Metrics
+from gdls_ik.study.run import CaseResult
+
+#: (header, Metrics field, format) in table order.
+COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("peak ‖q̇‖ rad/s", "peak_qdot_norm", "{:.3g}"),
+    ("t > Δ s", "time_above_limit", "{:.2f}"),
+    ("∫‖ė_x‖dt", "integral_cartesian_error", "{:.4f}"),
+    ("peak ‖ė_x‖", "peak_cartesian_error", "{:.4f}"),
+    ("max pos mm", "max_position_error_mm", "{:.2f}"),
+    ("final pos mm", "final_position_error_mm", "{:.3f}"),
+    ("max rot rad", "max_orientation_error", "{:.4f}"),
+    ("final rot rad", "final_orientation_error", "{:.2g}"),
+    ("peak q̈ rad/s²", "peak_joint_acceleration", "{:.3g}"),
+    ("damped s", "time_damped", "{:.2f}"),
+)
+
+
+def format_parameters(parameters: dict[str, Any]) -> str:
+    """``λ_max 0.09, ε 0.037`` — the symbols of eq. 9."""
+    symbols = {"lambda_max": "λ_max", "epsilon": "ε", "gamma_max": "γ_max", "cdls_scope": "scope"}
+    parts = [
+        f"{symbols.get(k, k)} {v:.3g}" if isinstance(v, float) else f"{symbols.get(k, k)} {v}" for k, v in parameters.items()
+    ]
+    return ", ".join(parts) or "—"
+
+
+def markdown_rows(labels: list[str], parameters: list[str], metrics: list[Metrics]) -> str:
+    """A Markdown table with a parameter column, one row per run."""
+    head = "| method | parameters | " + " | ".join(c[0] for c in COLUMNS) + " |"
+    rule = "|---|---|" + "---:|" * len(COLUMNS)
+    body = [
+        f"| {label} | {params} | " + " | ".join(fmt.format(getattr(m, key)) for _, key, fmt in COLUMNS) + " |"
+        for label, params, m in zip(labels, parameters, metrics, strict=True)
+    ]
+    return "\n".join([head, rule, *body])
+
+
+def case_markdown(case: CaseResult) -> str:
+    """The case's heading, interpretation line, table and notes."""
+    t = case.trajectory
+    lines = [
+        f"### {t.name} — {case.parameter_set.name} parameters",
+        "",
+        f"{t.description}. {t.steps} steps of {t.dt * 1000:g} ms ({t.duration:g} s), CLIK gain {t.gain:g}/s, "
+        f"Δ = {t.max_joint_velocity:g} rad/s. Parameters: {case.parameter_set.description}.",
+        "",
+        markdown_rows(
+            list(case.metrics),
+            [format_parameters(case.parameters[m]) for m in case.metrics],
+            list(case.metrics.values()),
+        ),
+    ]
+    if case.notes:
+        lines += ["", *(f"- {note}" for note in case.notes)]
+    return "\n".join(lines) + "\n"
+
+
+def case_json(case: CaseResult) -> dict[str, Any]:
+    """Everything the Markdown shows, as plain JSON types."""
+    t = case.trajectory
+    return {
+        "trajectory": t.name,
+        "robot": t.robot,
+        "parameter_set": case.parameter_set.name,
+        "parameter_source": case.parameter_set.description,
+        "max_joint_velocity": t.max_joint_velocity,
+        "interpretation": {"duration": t.duration, "dt": t.dt, "gain": t.gain, "steps": t.steps},
+        "methods": {
+            m: {
+                "parameters": case.parameters[m],
+                "provenance": case.parameter_set.provenance.get(m, {}),
+                "metrics": case.metrics[m].as_dict(),
+            }
+            for m in case.metrics
+        },
+        "notes": list(case.notes),
+    }
+
+
+def dumps(data: Any) -> str:
+    return json.dumps(data, indent=2, ensure_ascii=False, default=float) + "\n"

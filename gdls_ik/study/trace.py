@@ -1,0 +1,71 @@
+"""One tracked motion as time series: what the tables and figures read, from a rollout or a recording.
+
+A trace is the common ground of the study (offline rollouts, fixed ``dt``) and the review (recordings,
+uneven steps): both are reduced to the same arrays, so the metrics and figures are computed one way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gdls_ik.metrics import Metrics, compute_metrics
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Per-step series of one run; ``K`` control steps, ``K'`` pose samples, ``n`` joints.
+
+    Attributes:
+        label: legend entry (method, or file name for recordings).
+        times: ``(K,)`` step times (s), starting at 0.
+        qdot: ``(K, n)`` joint velocities q̇ (rad/s).
+        cartesian_error_norm: ``(K,)`` ‖ė_x‖ = ‖Ẋ − J q̇‖ (eq. 8, 11).
+        sigma: ``(K, 6)`` singular values σ_i of J, descending.
+        damping: ``(K, 6)`` λ_i.
+        error_times: ``(K',)`` times of the pose samples.
+        position_error: ``(K', 3)`` p_d − p (m).
+        orientation_error: ``(K', 3)`` log(R_d Rᵀ) (rad).
+        lambda_max: the method's λ_max if it has one (sets the "damped" threshold of the metrics).
+        epsilon: the method's ε if it has one (drawn on the σ plot).
+    """
+
+    label: str
+    times: Array
+    qdot: Array
+    cartesian_error_norm: Array
+    sigma: Array
+    damping: Array
+    error_times: Array
+    position_error: Array
+    orientation_error: Array
+    lambda_max: float | None = None
+    epsilon: float | None = None
+
+    def step_lengths(self) -> Array:
+        """Length of each step (s): the gap since the previous sample, the first repeating the median gap.
+
+        "Gap before" is what :func:`~gdls_ik.metrics.compute_metrics` divides the q̇ jumps by; for a rollout
+        every entry is ``dt``.
+        """
+        if len(self.times) < 2:
+            return np.zeros(len(self.times))
+        gaps = np.diff(self.times)
+        return np.concatenate([[np.median(gaps)], gaps])
+
+    def metrics(self, max_joint_velocity: float) -> Metrics:
+        """The table's metrics (:func:`gdls_ik.metrics.compute_metrics`) with Δ = ``max_joint_velocity``."""
+        return compute_metrics(
+            self.step_lengths(),
+            self.qdot,
+            self.cartesian_error_norm[:, None],  # ‖·‖ of a 1-vector is its magnitude
+            self.position_error,
+            self.orientation_error,
+            self.damping,
+            max_joint_velocity,
+            self.lambda_max,
+        )

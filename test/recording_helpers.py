@@ -1,0 +1,199 @@
+"""Recordings for the review tests, written exactly as docs/recording.md specifies.
+
+Real MCAP files (``mcap.writer.Writer``, profile ``ros2``, ``ros2msg`` schemas with rosbag2's concatenated
+definitions, CDR bytes from ``rclpy.serialization.serialize_message``) whose content comes from a real
+offline rollout, so the review's recomputed numbers can be checked against the rollout's own.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from gdls_ik.robot import Robot
+from gdls_ik.rollout import Rollout
+from gdls_ik.status import STATUS_LABEL, StatusCode, pack_status
+
+SHARE = Path(os.environ.get("AMENT_PREFIX_PATH", sys.prefix).split(os.pathsep)[0]) / "share"
+PRIMITIVES = frozenset(
+    [
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+    ]
+)
+
+
+def schema_text(name: str) -> str:
+    """rosbag2's concatenated definition: the type's .msg, then each nested type once, depth-first."""
+    seen: set[str] = set()
+
+    def expand(package: str, short: str) -> str:
+        text = (SHARE / package / "msg" / f"{short}.msg").read_text()
+        out = text
+        for line in text.splitlines():
+            match = re.match(r"\s*([A-Za-z0-9_/]+)(\[[^\]]*\])?\s+\w", line)
+            if not match or line.strip().startswith("#") or match.group(1) in PRIMITIVES:
+                continue
+            dep = match.group(1) if "/" in match.group(1) else f"{package}/{match.group(1)}"
+            if dep not in seen:
+                seen.add(dep)
+                pkg, typ = dep.split("/")
+                out += "\n" + "=" * 80 + f"\nMSG: {dep}\n" + expand(pkg, typ)
+        return out
+
+    package, _, short = name.split("/")
+    return expand(package, short)
+
+
+class ContractWriter:
+    """A recording per docs/recording.md; ``add`` serializes an rclpy message and writes it."""
+
+    TOPICS: ClassVar[dict[str, str]] = {
+        "/twist_cmd": "geometry_msgs/msg/Twist",
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/joint_velocity_cmd": "std_msgs/msg/Float64MultiArray",
+        "/ik_node/status": "std_msgs/msg/Float64MultiArray",
+        "/ee_pose": "geometry_msgs/msg/PoseStamped",
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    }
+
+    def __init__(self, path: Path, chunk_size: int = 64 * 1024) -> None:
+        self.file = path.open("wb")
+        self.writer = Writer(self.file, chunk_size=chunk_size, compression=CompressionType.LZ4)
+        self.writer.start(profile="ros2", library="gdls_ik test")
+        schemas: dict[str, int] = {}
+        self.channels: dict[str, int] = {}
+        for topic, name in self.TOPICS.items():
+            if name not in schemas:
+                schemas[name] = self.writer.register_schema(name, "ros2msg", schema_text(name).encode())
+            self.channels[topic] = self.writer.register_channel(topic, "cdr", schemas[name])
+
+    def metadata(self, values: dict[str, str]) -> None:
+        self.writer.add_metadata("gdls_ik", values)
+
+    def add(self, topic: str, message: Any, log_time: int, publish_time: int | None = None) -> None:
+        from rclpy.serialization import serialize_message
+
+        self.writer.add_message(self.channels[topic], log_time, serialize_message(message), publish_time or log_time)
+
+    def flush(self) -> None:
+        self.writer.flush()
+        self.file.flush()
+
+    def close(self) -> None:
+        self.writer.finish()
+        self.file.close()
+
+
+def recording_metadata(robot: Robot, parameters: dict[str, Any], trajectory: str) -> dict[str, str]:
+    return {
+        "format_version": "1",
+        "robot": robot.name,
+        "robot_model": robot.to_yaml(),
+        "joint_names": ",".join(robot.joint_names),
+        "ik_parameters": yaml.safe_dump(parameters),
+        "trajectory": trajectory,
+        "started_at": "2026-12-12T00:00:00.000Z",
+    }
+
+
+def write_rollout(
+    writer: ContractWriter,
+    robot: Robot,
+    result: Rollout,
+    row: int,
+    parameters: dict[str, Any],
+    trajectory: str,
+    *,
+    start_ns: int = 1_700_000_000_000_000_000,
+    jitter_ns: int = 0,
+    stale_for: float = 0.0,
+    flush_every: int = 0,
+    pace: float = 0.0,
+    seed: int = 0,
+) -> None:
+    """Row ``row`` of ``result`` as a recording: one cycle per step, every topic, with optional receive jitter.
+
+    ``stale_for``: after the last step, that many seconds of cycles without twists, the arm held at rest and
+    the status at STALE_COMMAND (what ik_node does once the player has stopped).
+    ``flush_every``: flush after that many cycles (the recorder's periodic flush). ``pace``: sleep per cycle.
+    """
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from geometry_msgs.msg import PoseStamped, Twist
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    writer.metadata(recording_metadata(robot, parameters, trajectory))
+    rng = np.random.default_rng(seed)
+    lambda_max = float(parameters.get("lambda_max", 0.0))
+    poses = robot.forward(result.q[:, row])
+    steps = len(result.times)
+    extra = round(stale_for / result.dt)
+    for k in range(steps + extra):
+        t = k * result.dt
+        stamp = start_ns + round(t * 1e9)
+        jitter = int(rng.integers(0, jitter_ns + 1)) if jitter_ns else 0
+        log = stamp + jitter
+        stale = k >= steps
+        k = min(k, steps)  # held at the final configuration
+        state = JointState()
+        state.header.stamp.sec, state.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+        state.name = list(robot.joint_names)
+        state.position = [float(v) for v in result.q[k, row]]
+        writer.add("/joint_states", state, log, stamp)  # before the twist in file order
+        pose = PoseStamped()
+        pose.header.stamp = state.header.stamp
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in poses[k, :3, 3])
+        writer.add("/ee_pose", pose, log + 1000, stamp)
+        if not stale:
+            twist = Twist()
+            v = result.twist[k, row]
+            twist.linear.x, twist.linear.y, twist.linear.z = (float(x) for x in v[:3])
+            twist.angular.x, twist.angular.y, twist.angular.z = (float(x) for x in v[3:])
+            writer.add("/twist_cmd", twist, log)  # t = 0 of the review: the first twist
+        qdot = np.zeros(robot.dof) if stale else result.qdot[k, row]
+        sigma = result.sigma[min(k, steps - 1), row]
+        command = Float64MultiArray()
+        command.data = [float(x) for x in qdot]
+        writer.add("/joint_velocity_cmd", command, log + 3000)
+        damping = result.damping[min(k, steps - 1), row]
+        if stale:
+            code = StatusCode.STALE_COMMAND
+        elif damping.max() > 1e-3 * lambda_max and lambda_max > 0:
+            code = StatusCode.DAMPING
+        else:
+            code = StatusCode.OK
+        status = Float64MultiArray()
+        status.layout.dim = [MultiArrayDimension(label=STATUS_LABEL, size=17, stride=17)]
+        error = 0.0 if stale else float(np.linalg.norm(result.cartesian_error[k, row]))
+        status.data = pack_status(code, sigma, damping, error, float(np.linalg.norm(qdot)), 1.0)
+        writer.add("/ik_node/status", status, log + 4000)
+        if k % 50 == 0:
+            diagnostics = DiagnosticArray()
+            diagnostics.status = [DiagnosticStatus(name="ik_node", message="ok")]
+            writer.add("/diagnostics", diagnostics, log + 5000)
+        if flush_every and (k + 1) % flush_every == 0:
+            writer.flush()
+        if pace:
+            time.sleep(pace)

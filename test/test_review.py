@@ -1,0 +1,203 @@
+"""The review reads contract recordings (whole, torn, foreign) and recomputes what the offline rollout knows."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")  # the contract writer serializes with rclpy; the review itself does not need it
+
+from recording_helpers import ContractWriter, schema_text, write_rollout
+
+from gdls_ik import Resolver, load_robot
+from gdls_ik.review import RecordingError, compare_recordings, read_recording, review_recording
+from gdls_ik.review.cli import main as review_main
+from gdls_ik.rollout import rollout
+from gdls_ik.study.trace import Trace
+from gdls_ik.trajectory import load_trajectory
+
+HERE = Path(__file__).parent
+PNG = b"\x89PNG\r\n\x1a\n"
+GDLS = {"method": "gdls", "lambda_max": 0.09, "epsilon": 0.037}
+IK = {"max_joint_velocity": 0.8, "command_timeout": 0.1, "rate_hz": 100.0}
+
+
+@pytest.fixture(scope="module")
+def irb():
+    trajectory = load_trajectory("irb2000_1")
+    robot = load_robot("irb2000")
+    result = rollout(robot, trajectory, [Resolver("gdls", lambda_max=0.09, epsilon=0.037), Resolver("dls", lambda_max=0.09)])
+    return trajectory, robot, result
+
+
+def record(path: Path, irb, row: int = 0, parameters: dict | None = None, **kwargs) -> Path:
+    trajectory, robot, result = irb
+    writer = ContractWriter(path)
+    write_rollout(writer, robot, result, row, {**(parameters or GDLS), **IK}, trajectory.name, **kwargs)
+    writer.close()
+    return path
+
+
+def rollout_trace(result, row: int) -> Trace:
+    return Trace(
+        "rollout",
+        result.times,
+        result.qdot[:, row],
+        np.linalg.norm(result.cartesian_error[:, row], axis=-1),
+        result.sigma[:, row],
+        result.damping[:, row],
+        np.arange(len(result.position_error)) * result.dt,
+        result.position_error[:, row],
+        result.orientation_error[:, row],
+        0.09,
+        0.037,
+    )
+
+
+def test_review_recomputes_the_rollouts_numbers(tmp_path, irb):
+    _, _, result = irb
+    path = record(tmp_path / "run.mcap", irb, stale_for=0.5)
+    review = review_recording(path, tmp_path / "figures")
+    (analysis,) = review.analyses
+    assert analysis.recording.complete and not analysis.recording.problems
+    counts = {t.name: t.count for t in analysis.topics}
+    assert counts["/twist_cmd"] == 500 and counts["/joint_states"] == 550 and counts["/ik_node/status"] == 550
+    rates = {t.name: t.rate_hz for t in analysis.topics}
+    assert rates["/joint_states"] == pytest.approx(100.0, rel=1e-3)
+    expected = rollout_trace(result, 0).metrics(0.8)
+    got = analysis.metrics
+    # the recomputed tracking error (FK of the recorded joint states, recorded model) is the rollout's
+    assert got.max_position_error_mm == pytest.approx(expected.max_position_error_mm, rel=1e-9)
+    assert got.max_orientation_error == pytest.approx(expected.max_orientation_error, rel=1e-9)
+    assert got.peak_qdot_norm == pytest.approx(expected.peak_qdot_norm, rel=1e-12)
+    assert got.integral_cartesian_error == pytest.approx(expected.integral_cartesian_error, rel=1e-9)
+    assert got.time_above_limit == pytest.approx(expected.time_above_limit, abs=1e-6)
+    assert analysis.status_time["STALE_COMMAND"] == pytest.approx(0.5, abs=1e-6)
+    assert analysis.status_time["DAMPING"] == pytest.approx(expected.time_damped, abs=0.011)
+    assert analysis.stale_events == [(pytest.approx(5.0, abs=1e-5), pytest.approx(0.5, abs=1e-6))]  # status 4 µs after
+    assert analysis.command_gaps == []  # the twists stop at the end, they do not pause
+    text = review.summary
+    for needle in ("complete", "/ik_node/status", "peak ‖q̇‖", "69.76 mm", "STALE_COMMAND episode", "against the reference"):
+        assert needle in text, needle
+    names = sorted(p.name for p in review.figures)
+    assert names == ["cartesian_error.png", "damping.png", "joint_velocities.png", "tracking_error.png"]
+    for png in review.figures:
+        data = png.read_bytes()
+        assert data.startswith(PNG) and len(data) > 5000
+
+
+def test_receive_jitter_moves_the_numbers_by_what_timing_explains(tmp_path, irb):
+    """Receive times jittered by up to 2 ms: the reference is then evaluated up to 2 ms off, which at the
+    trajectory's peak speed 0.25 m/s is 0.5 mm; the per-cycle values are unchanged."""
+    _, _, result = irb
+    path = record(tmp_path / "jitter.mcap", irb, jitter_ns=2_000_000, seed=3)
+    (analysis,) = review_recording(path, draw_figures=False).analyses
+    expected = rollout_trace(result, 0).metrics(0.8)
+    assert abs(analysis.metrics.max_position_error_mm - expected.max_position_error_mm) <= 0.5
+    assert analysis.metrics.peak_qdot_norm == pytest.approx(expected.peak_qdot_norm, rel=1e-12)
+    assert analysis.metrics.integral_cartesian_error == pytest.approx(expected.integral_cartesian_error, rel=0.02)
+
+
+WRITER = """
+import sys
+sys.path.insert(0, {here!r})
+from pathlib import Path
+from recording_helpers import ContractWriter, write_rollout
+from gdls_ik import Resolver, load_robot
+from gdls_ik.rollout import rollout
+from gdls_ik.trajectory import load_trajectory
+trajectory, robot = load_trajectory("irb2000_1"), load_robot("irb2000")
+result = rollout(robot, trajectory, [Resolver("gdls", lambda_max=0.09, epsilon=0.037)])
+writer = ContractWriter(Path({path!r}), chunk_size=16 * 1024)
+print("ready", flush=True)
+write_rollout(writer, robot, result, 0, {params!r}, "irb2000_1", flush_every=10, pace=0.004)
+writer.close()
+print("finished", flush=True)
+"""
+
+
+def test_review_of_a_sigkilled_recording(tmp_path, irb):
+    _, _, result = irb
+    path = tmp_path / "killed.mcap"
+    code = WRITER.format(here=str(HERE), path=str(path), params={**GDLS, **IK})
+    process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, env=os.environ.copy())
+    assert process.stdout.readline().strip() == "ready"
+    time.sleep(1.0)  # ~200 of 500 cycles at 4 ms each
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=10)
+    assert process.returncode == -signal.SIGKILL
+    recording = read_recording(path)
+    assert recording.truncated
+    review = review_recording(path, tmp_path / "killed_review")
+    (analysis,) = review.analyses
+    assert "TRUNCATED" in review.summary
+    cycles = len(analysis.trace.times)
+    assert 20 <= cycles < 500
+    # the prefix that survived is the rollout's prefix, exactly
+    np.testing.assert_allclose(analysis.trace.qdot, result.qdot[:cycles, 0], atol=1e-15)
+    prefix = np.linalg.norm(result.position_error[: len(analysis.trace.error_times), 0], axis=-1).max() * 1000
+    assert analysis.metrics.max_position_error_mm == pytest.approx(prefix, rel=1e-9)
+    assert all(p.read_bytes().startswith(PNG) for p in review.figures) and len(review.figures) == 4
+
+
+def test_compare_overlays_two_runs(tmp_path, irb, capsys):
+    a = record(tmp_path / "gdls.mcap", irb, 0)
+    b = record(tmp_path / "dls.mcap", irb, 1, {"method": "dls", "lambda_max": 0.09})
+    assert review_main(["--compare", str(a), str(b), "--out", str(tmp_path / "cmp")]) == 0
+    out = capsys.readouterr().out
+    assert "gdls" in out and "dls" in out and "max pos mm" in out
+    assert "69.76" in out and "52.04" in out  # the rollout's values for each (test_study's table)
+    result = compare_recordings(a, b, tmp_path / "cmp2")
+    assert [t.trace.label for t in result.analyses] == ["gdls", "dls"]
+    assert len(result.figures) == 4 and all(p.stat().st_size > 5000 for p in result.figures)
+
+
+def test_foreign_and_corrupt_files_are_refused_with_a_reason(tmp_path, capsys):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(os.urandom(4096))
+    assert review_main([str(junk)]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
+
+    assert review_main([str(tmp_path / "missing.mcap")]) == 2
+    assert "cannot open" in capsys.readouterr().err
+
+    from mcap.writer import Writer
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    foreign = tmp_path / "chatter.mcap"
+    with foreign.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="someone else")
+        schema = writer.register_schema("std_msgs/msg/String", "ros2msg", schema_text("std_msgs/msg/String").encode())
+        channel = writer.register_channel("/chatter", "cdr", schema)
+        writer.add_message(channel, 1, serialize_message(String(data="hi")), 1)
+        writer.finish()
+    assert review_main([str(foreign)]) == 2
+    err = capsys.readouterr().err
+    assert "not a gdls_ik recording" in err and "/chatter (std_msgs/msg/String)" in err
+
+    header_only = tmp_path / "header_only.mcap"
+    header_only.write_bytes(foreign.read_bytes()[:40])
+    with pytest.raises(RecordingError):
+        read_recording(header_only)
+    assert review_main([str(header_only)]) == 2
+
+
+def test_a_damaged_middle_keeps_what_precedes_it(tmp_path, irb):
+    path = record(tmp_path / "whole.mcap", irb)
+    data = bytearray(path.read_bytes())
+    cut = len(data) // 2
+    data[cut : cut + 64] = os.urandom(64)
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    recording = read_recording(damaged)
+    assert recording.truncated and recording.problems
+    assert 0 < recording.topics["/joint_states"].count < 500
