@@ -74,7 +74,8 @@ def summary_text(analysis: Analysis) -> str:
 def compare_text(a: Analysis, b: Analysis, label_a: str, label_b: str) -> str:
     """The study's metrics of two runs side by side."""
     lines = [f"{'metric':<18} {label_a:>22} {label_b:>22}"]
+    rows = [x.trace.table_row(x.max_joint_velocity) if x.trace is not None else None for x in (a, b)]
     for header, key, fmt in COLUMNS:
-        values = [fmt.format(getattr(x.metrics, key)) if x.metrics else "—" for x in (a, b)]
+        values = [fmt.format(row[key]) if row else "—" for row in rows]
         lines.append(f"{header:<18} {values[0]:>22} {values[1]:>22}")
     return "\n".join(lines)

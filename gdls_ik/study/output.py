@@ -97,6 +97,8 @@ def run_study(
     order = sorted(range(len(tasks)), key=lambda i: -tasks[i][0].steps)
     count = min(workers or os.cpu_count() or 1, len(tasks))
     if count > 1 and "fork" in multiprocessing.get_all_start_methods():
+        if draw:
+            figures.warm_up()
         with multiprocessing.get_context("fork").Pool(count) as pool:
             done = pool.map(trajectory_job, [tasks[i] for i in order], chunksize=1)
     else:

@@ -55,6 +55,10 @@ class CaseResult:
     def name(self) -> str:
         return f"{self.trajectory.name}/{self.parameter_set.name}"
 
+    def table_row(self, method: str) -> dict[str, float]:
+        """The table's numbers for ``method``: its metrics and the trace's extra ones."""
+        return {**self.metrics[method].as_dict(), **self.traces[method].extra_metrics()}
+
 
 @dataclass(frozen=True)
 class TrajectoryResult:

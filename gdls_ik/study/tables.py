@@ -5,20 +5,20 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from gdls_ik.metrics import Metrics
 from gdls_ik.study.run import CaseResult
 
-#: (header, Metrics field, format) in table order.
+#: (header, key of :meth:`Trace.table_row`, format) in table order.
 COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("peak ‖q̇‖ rad/s", "peak_qdot_norm", "{:.3g}"),
     ("t > Δ s", "time_above_limit", "{:.2f}"),
     ("∫‖ė_x‖dt", "integral_cartesian_error", "{:.4f}"),
     ("peak ‖ė_x‖", "peak_cartesian_error", "{:.4f}"),
     ("max pos mm", "max_position_error_mm", "{:.2f}"),
+    ("∫pos mm·s", "integral_position_error_mm_s", "{:.1f}"),
     ("final pos mm", "final_position_error_mm", "{:.3f}"),
     ("max rot rad", "max_orientation_error", "{:.4f}"),
-    ("final rot rad", "final_orientation_error", "{:.2g}"),
     ("peak q̈ rad/s²", "peak_joint_acceleration", "{:.3g}"),
+    ("max Δλ/step", "max_damping_step", "{:.2g}"),
     ("damped s", "time_damped", "{:.2f}"),
 )
 
@@ -32,13 +32,13 @@ def format_parameters(parameters: dict[str, Any]) -> str:
     return ", ".join(parts) or "—"
 
 
-def markdown_rows(labels: list[str], parameters: list[str], metrics: list[Metrics]) -> str:
-    """A Markdown table with a parameter column, one row per run."""
+def markdown_rows(labels: list[str], parameters: list[str], rows: list[dict[str, float]]) -> str:
+    """A Markdown table with a parameter column, one row per run (``rows``: :meth:`Trace.table_row`)."""
     head = "| method | parameters | " + " | ".join(c[0] for c in COLUMNS) + " |"
     rule = "|---|---|" + "---:|" * len(COLUMNS)
     body = [
-        f"| {label} | {params} | " + " | ".join(fmt.format(getattr(m, key)) for _, key, fmt in COLUMNS) + " |"
-        for label, params, m in zip(labels, parameters, metrics, strict=True)
+        f"| {label} | {params} | " + " | ".join(fmt.format(row[key]) for _, key, fmt in COLUMNS) + " |"
+        for label, params, row in zip(labels, parameters, rows, strict=True)
     ]
     return "\n".join([head, rule, *body])
 
@@ -55,7 +55,7 @@ def case_markdown(case: CaseResult) -> str:
         markdown_rows(
             list(case.metrics),
             [format_parameters(case.parameters[m]) for m in case.metrics],
-            list(case.metrics.values()),
+            [case.table_row(m) for m in case.metrics],
         ),
     ]
     if case.notes:
@@ -77,7 +77,7 @@ def case_json(case: CaseResult) -> dict[str, Any]:
             m: {
                 "parameters": case.parameters[m],
                 "provenance": case.parameter_set.provenance.get(m, {}),
-                "metrics": case.metrics[m].as_dict(),
+                "metrics": case.table_row(m),
             }
             for m in case.metrics
         },

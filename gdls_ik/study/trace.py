@@ -57,6 +57,25 @@ class Trace:
         gaps = np.diff(self.times)
         return np.concatenate([[np.median(gaps)], gaps])
 
+    def extra_metrics(self) -> dict[str, float]:
+        """Two numbers the paper's claims need beyond :class:`~gdls_ik.metrics.Metrics`.
+
+        ``integral_position_error_mm_s``: ∫‖p_d − p‖dt (mm·s) — a high but brief error peak against a lower,
+        longer one (§5.1: "errors are reduced much faster"). ``max_damping_step``: the largest change of any
+        λ_i from one step to the next — the smooth vs piecewise damping of §3.
+        """
+        position = np.linalg.norm(self.position_error, axis=-1) * 1000.0
+        if len(self.error_times) > 1:
+            integral = float(np.sum(0.5 * (position[1:] + position[:-1]) * np.diff(self.error_times)))
+        else:
+            integral = 0.0
+        step = float(np.abs(np.diff(self.damping, axis=0)).max(initial=0.0)) if len(self.damping) > 1 else 0.0
+        return {"integral_position_error_mm_s": integral, "max_damping_step": step}
+
+    def table_row(self, max_joint_velocity: float) -> dict[str, float]:
+        """:meth:`metrics` and :meth:`extra_metrics` in one mapping, what the tables print."""
+        return {**self.metrics(max_joint_velocity).as_dict(), **self.extra_metrics()}
+
     def metrics(self, max_joint_velocity: float) -> Metrics:
         """The table's metrics (:func:`gdls_ik.metrics.compute_metrics`) with Δ = ``max_joint_velocity``."""
         return compute_metrics(
