@@ -183,3 +183,15 @@ def test_robots_and_trajectories_agree():
     for name in builtin_trajectories():
         trajectory = load_trajectory(name)
         assert load_robot(trajectory.robot).dof == len(trajectory.q0)
+
+
+def test_delayed_rollout_without_delay_is_the_studys_rollout(results):
+    from gdls_ik.study.latency import delayed_rollout
+
+    result = results["irb2000_1"]
+    case = result.cases[0]
+    trace = delayed_rollout(result.robot, result.trajectory, Resolver("gdls", **case.parameters["gdls"]))
+    np.testing.assert_allclose(trace.qdot, case.traces["gdls"].qdot, atol=1e-9)
+    np.testing.assert_allclose(trace.position_error, case.traces["gdls"].position_error, atol=1e-10)
+    late = delayed_rollout(result.robot, result.trajectory, Resolver("gdls", **case.parameters["gdls"]), 1, 1)
+    assert not np.allclose(late.qdot, trace.qdot)  # a delay changes the run (a little, see docs/study.md)

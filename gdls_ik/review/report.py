@@ -59,7 +59,7 @@ def review_recording(path: str | Path, out_dir: str | Path | None = None, draw_f
     written: list[Path] = []
     text = summary_text(analysis)
     if draw_figures and analysis.trace is not None:
-        written = draw([analysis.trace], out, path.name, analysis.max_joint_velocity)
+        written = draw([analysis.trace], out, path.resolve().name, analysis.max_joint_velocity)  # latest.mcap → its target
         text += f"\nfigures    {len(written)} PNG in {out}/"
     return ReviewResult(text, tuple(written), (analysis,))
 

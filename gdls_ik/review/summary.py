@@ -40,7 +40,7 @@ def summary_text(analysis: Analysis) -> str:
             f"peak ‖q̇‖   {m.peak_qdot_norm:.3f} rad/s (Δ = {delta:g}); above Δ for {m.time_above_limit:.2f} s",
             f"‖ė_x‖      peak {m.peak_cartesian_error:.4f}, ∫‖ė_x‖dt {m.integral_cartesian_error:.4f}; "
             f"damped for {m.time_damped:.2f} s",
-            f"peak q̈     {m.peak_joint_acceleration:.3g} rad/s² (largest per-cycle jump of a joint's q̇ / step)",
+            f"peak q̈     {m.peak_joint_acceleration:.3g} rad/s² (largest jump of a joint's q̇ between cycles / receive-time gap)",
         ]
         if len(analysis.trace.error_times):
             lines.append(
@@ -58,7 +58,9 @@ def summary_text(analysis: Analysis) -> str:
     else:
         lines.append("status     no ik_node status recorded")
     if analysis.stale_events:
-        events = "; ".join(f"at {s:.2f} s for {d:.3f} s" for s, d in analysis.stale_events)
+        events = "; ".join(
+            f"at {s:.2f} s for {d:.3f} s" + (" (before the first twist)" if s < 0 else "") for s, d in analysis.stale_events
+        )
         lines.append(f"stale      {len(analysis.stale_events)} STALE_COMMAND episode(s): {events}")
     else:
         lines.append("stale      no STALE_COMMAND episode")

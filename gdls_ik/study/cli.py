@@ -19,6 +19,8 @@ from gdls_ik.trajectory import builtin_trajectories, load_trajectory
 
 #: The tuner's objective the ``tuned`` set reads by default (see docs/study.md for why).
 DEFAULT_OBJECTIVE = "trajectory"
+#: Tuned set names → the tuner objective they read (None: ``--objective``).
+SET_OBJECTIVES = {"tuned": None, "tuned-static": "static", "tuned-trajectory": "trajectory"}
 
 
 def _sets(
@@ -29,13 +31,13 @@ def _sets(
     for name in names:
         if name == "paper":
             sets.append(paper_set(robot))
-        elif name == "tuned":
+        elif name in SET_OBJECTIVES:
             try:
-                sets.append(tuned_set(robot, objective, delta, tuned_file))
+                sets.append(tuned_set(robot, SET_OBJECTIVES[name] or objective, delta, tuned_file, name))
             except ParameterSetError as error:
-                warnings.append(f"tuned parameters for {robot} unavailable, case skipped: {error}")
+                warnings.append(f"{name} parameters for {robot} unavailable, case skipped: {error}")
         else:
-            raise GdlsIkError(f"unknown parameter set {name!r}; choose paper, tuned")
+            raise GdlsIkError(f"unknown parameter set {name!r}; choose among paper, {', '.join(SET_OBJECTIVES)}")
     return sets, warnings
 
 
@@ -43,8 +45,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="gdls-study", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("runs/study"), help="output folder (default runs/study)")
     parser.add_argument("--trajectory", action="append", help=f"repeatable; default all of {', '.join(builtin_trajectories())}")
-    parser.add_argument("--sets", default="paper,tuned", help="comma-separated parameter sets (default paper,tuned)")
-    parser.add_argument("--objective", default=DEFAULT_OBJECTIVE, choices=("static", "trajectory"), help="the tuner's objective")
+    parser.add_argument(
+        "--sets",
+        default="paper,tuned",
+        help="comma-separated, of paper, tuned, tuned-static, tuned-trajectory (default paper,tuned)",
+    )
+    parser.add_argument(
+        "--objective", default=DEFAULT_OBJECTIVE, choices=("static", "trajectory"), help="the tuner's objective for 'tuned'"
+    )
     parser.add_argument("--tuned", type=Path, default=None, help=f"tuned-parameter file (default {tuned_path()})")
     parser.add_argument("--no-figures", action="store_true", help="tables only")
     parser.add_argument("--workers", type=int, default=None, help="processes (default: CPU count)")
@@ -75,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     markdown = "\n".join(o.markdown for o in outputs)
     (args.out / "study.md").write_text("# gdls-study\n\n" + markdown)
     (args.out / "study.json").write_text(dumps([o.data for o in outputs]))
+    (args.out / "summary.md").write_text("\n".join(o.compact for o in outputs if o.compact))
     print(markdown)
     figures = sum(1 for o in outputs for f in o.files if f.suffix == ".png")
     elapsed = time.perf_counter() - start

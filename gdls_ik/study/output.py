@@ -3,6 +3,7 @@
 Layout under ``--out DIR``::
 
     DIR/study.md, DIR/study.json                 every case, in order
+    DIR/summary.md                               one compact table per trajectory (paper vs tuned rows)
     DIR/<trajectory>/<set>/table.md, table.json
     DIR/<trajectory>/<set>/cartesian_error.png, tracking_error.png, joint_velocities.png, damping.png
 
@@ -17,14 +18,14 @@ import multiprocessing
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from gdls_ik.study import figures
 from gdls_ik.study.parameters import ParameterSet
 from gdls_ik.study.run import CaseResult, run_trajectory
-from gdls_ik.study.tables import case_json, case_markdown, dumps
+from gdls_ik.study.tables import case_json, case_markdown, compact_markdown, dumps
 from gdls_ik.trajectory import Trajectory
 
 #: Methods drawn in the ‖ė_x‖ and tracking-error figures: the paper's four and Nakamura's. sdls's clamp
@@ -41,6 +42,7 @@ class CaseOutput:
     markdown: str
     data: dict[str, Any]
     files: tuple[Path, ...]
+    compact: str = ""
 
 
 def case_figures(case: CaseResult, folder: Path) -> list[Path]:
@@ -85,6 +87,7 @@ def trajectory_job(job: tuple[Trajectory, Sequence[ParameterSet], Path, bool]) -
     start = time.perf_counter()
     result = run_trajectory(trajectory, sets)
     outputs = [write_case(case, out, draw) for case in result.cases]
+    outputs[0] = replace(outputs[0], compact=compact_markdown(result.cases))  # the trajectory's compact table
     return outputs, time.perf_counter() - start
 
 

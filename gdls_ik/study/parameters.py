@@ -75,7 +75,9 @@ def tuned_path() -> Path:
     return config_dir() / "tuned_parameters.yaml"
 
 
-def tuned_set(robot: str, objective: str, max_joint_velocity: float, path: Path | None = None) -> ParameterSet:
+def tuned_set(
+    robot: str, objective: str, max_joint_velocity: float, path: Path | None = None, name: str = "tuned"
+) -> ParameterSet:
     """Each method as the tuner left it for ``robot`` and ``objective`` (``static`` or ``trajectory``).
 
     Raises:
@@ -112,7 +114,7 @@ def tuned_set(robot: str, objective: str, max_joint_velocity: float, path: Path 
     if missing:
         notes.append(f"not in the tuned file, left out: {', '.join(missing)}")
     return ParameterSet(
-        "tuned",
+        name,
         max_joint_velocity,
         {m: methods[m] for m in METHODS if m in methods},  # the registry's order
         f"GA tuner, objective {objective!r}, Δ = {max_joint_velocity:g} rad/s ({source.name})",

@@ -63,6 +63,44 @@ def case_markdown(case: CaseResult) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The columns of the compact per-trajectory table (docs/study.md).
+COMPACT = (
+    "peak_qdot_norm",
+    "time_above_limit",
+    "integral_cartesian_error",
+    "max_position_error_mm",
+    "integral_position_error_mm_s",
+    "max_orientation_error",
+    "peak_joint_acceleration",
+    "max_damping_step",
+)
+
+
+def compact_markdown(cases: list[CaseResult]) -> str:
+    """One table per trajectory, a row per (method, parameter set), the columns the claims are argued with."""
+    columns = [c for c in COLUMNS if c[1] in COMPACT]
+    parts = []
+    for name in dict.fromkeys(c.trajectory.name for c in cases):
+        own = [c for c in cases if c.trajectory.name == name]
+        t = own[0].trajectory
+        lines = [
+            f"#### {name} (Δ = {t.max_joint_velocity:g} rad/s, {t.duration:g} s, K = {t.gain:g}/s)",
+            "",
+            "| method | set | parameters | " + " | ".join(c[0] for c in columns) + " |",
+            "|---|---|---|" + "---:|" * len(columns),
+        ]
+        for method in dict.fromkeys(m for c in own for m in c.metrics):
+            for case in own:
+                if method not in case.metrics:
+                    continue
+                row = case.table_row(method)
+                cells = " | ".join(fmt.format(row[key]) for _, key, fmt in columns)
+                params = format_parameters(case.parameters[method])
+                lines.append(f"| {method} | {case.parameter_set.name} | {params} | {cells} |")
+        parts.append("\n".join(lines))
+    return "\n\n".join(parts) + "\n"
+
+
 def case_json(case: CaseResult) -> dict[str, Any]:
     """Everything the Markdown shows, as plain JSON types."""
     t = case.trajectory

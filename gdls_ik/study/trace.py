@@ -77,7 +77,11 @@ class Trace:
         return {**self.metrics(max_joint_velocity).as_dict(), **self.extra_metrics()}
 
     def metrics(self, max_joint_velocity: float) -> Metrics:
-        """The table's metrics (:func:`gdls_ik.metrics.compute_metrics`) with Δ = ``max_joint_velocity``."""
+        """The table's metrics (:func:`gdls_ik.metrics.compute_metrics`) with Δ = ``max_joint_velocity``.
+
+        "Above Δ" means above Δ·(1 + 10⁻⁹): a command the node scaled to exactly Δ has a norm a rounding
+        error off it, which is not a violation.
+        """
         return compute_metrics(
             self.step_lengths(),
             self.qdot,
@@ -85,6 +89,6 @@ class Trace:
             self.position_error,
             self.orientation_error,
             self.damping,
-            max_joint_velocity,
+            max_joint_velocity * (1.0 + 1e-9),
             self.lambda_max,
         )
