@@ -9,12 +9,17 @@ is computed from by ``pose_delay`` steps and the command the arm integrates by `
     Ẋ_k = CLIK(p_d(t_k), R_d(t_k), pose(q_{k−a})),  q̇_k = resolver(J(q_k), Ẋ_k),  q_{k+1} = q_k + dt·q̇_{k−b}
 
 With a = b = 0 it is the study's rollout (same numbers, one configuration at a time). The spread of the
-metrics over a, b ∈ {0, 1, 2} is the timing tolerance a recorded run is held to.
+metrics over a, b ∈ {0, 1, 2} is the timing tolerance a recorded run is held to. ``output_filter``, if given,
+maps (previous command, resolver output, dt) to the command — what a node's speed and acceleration limits do
+before the arm sees it (ik_node scales ‖q̇‖ to Δ and bounds |q̈|); without one the output is the resolver's.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+from numpy.typing import NDArray
 
 from gdls_ik.resolver import Resolver
 from gdls_ik.robot import Robot
@@ -22,11 +27,22 @@ from gdls_ik.study.trace import Trace
 from gdls_ik.trajectory import Trajectory, command_twist
 from gdls_ik.transforms import orientation_error
 
+Array = NDArray[np.float64]
+
+
+#: (previous command, resolver output, dt) → the command the arm gets.
+OutputFilter = Callable[[Array, Array, float], Array]
+
 
 def delayed_rollout(
-    robot: Robot, trajectory: Trajectory, resolver: Resolver, pose_delay: int = 0, command_delay: int = 0
+    robot: Robot,
+    trajectory: Trajectory,
+    resolver: Resolver,
+    pose_delay: int = 0,
+    command_delay: int = 0,
+    output_filter: OutputFilter | None = None,
 ) -> Trace:
-    """One resolver along ``trajectory`` with the two delays (steps); the trace of what the arm did."""
+    """One resolver along ``trajectory`` with the two delays (steps); the trace of what the arm was commanded."""
     count, dt = trajectory.steps, trajectory.dt
     p_d, r_d, feed_forward = trajectory.reference(robot).at(np.arange(count + 1) * dt)
     n = robot.dof
@@ -45,7 +61,9 @@ def delayed_rollout(
         twist = command_twist(feed_forward[k], (p_d[k], r_d[k]), seen, trajectory.gain)
         solution = resolver.solve(jac, twist)
         qdot[k], sigma[k], damping[k] = solution.qdot, solution.sigma, solution.damping
-        error[k] = np.linalg.norm(solution.cartesian_error)
+        if output_filter is not None:
+            qdot[k] = output_filter(qdot[k - 1] if k else np.zeros(n), solution.qdot, dt)
+        error[k] = np.linalg.norm(solution.cartesian_error)  # eq. 8, the damping's error (what ik_node reports)
         applied = qdot[k - command_delay] if k >= command_delay else np.zeros(n)
         q[k + 1] = q[k] + dt * applied
     parameters = resolver.parameters()
