@@ -76,13 +76,15 @@ class ContractWriter:
         "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
     }
 
-    def __init__(self, path: Path, chunk_size: int = 64 * 1024) -> None:
+    def __init__(self, path: Path, chunk_size: int = 64 * 1024, stamped: bool = False) -> None:
         self.file = path.open("wb")
         self.writer = Writer(self.file, chunk_size=chunk_size, compression=CompressionType.LZ4)
         self.writer.start(profile="ros2", library="gdls_ik test")
         schemas: dict[str, int] = {}
         self.channels: dict[str, int] = {}
-        for topic, name in self.TOPICS.items():
+        topics = dict(self.TOPICS, **({"/twist_cmd": "geometry_msgs/msg/TwistStamped"} if stamped else {}))
+        topics["/parameter_events"] = "rcl_interfaces/msg/ParameterEvent"
+        for topic, name in topics.items():
             if name not in schemas:
                 schemas[name] = self.writer.register_schema(name, "ros2msg", schema_text(name).encode())
             self.channels[topic] = self.writer.register_channel(topic, "cdr", schemas[name])
@@ -130,17 +132,23 @@ def write_rollout(
     flush_every: int = 0,
     pace: float = 0.0,
     seed: int = 0,
+    tool_frame: str = "",
+    record_status: bool = True,
+    parameter_change: tuple[float, str, float] | None = None,
 ) -> None:
     """Row ``row`` of ``result`` as a recording: one cycle per step, every topic, with optional receive jitter.
 
     ``stale_for``: after the last step, that many seconds of cycles without twists, the arm held at rest and
     the status at STALE_COMMAND (what ik_node does once the player has stopped).
     ``flush_every``: flush after that many cycles (the recorder's periodic flush). ``pace``: sleep per cycle.
+    ``tool_frame``: publish TwistStamped in that frame (the writer must be ``stamped``), rotated from the base.
+    ``record_status``: record ik_node's status topic. ``parameter_change``: (t, name, value) as a /parameter_events message.
     """
     import time
 
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from geometry_msgs.msg import PoseStamped, Twist
+    from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+    from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterType, ParameterValue
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
@@ -167,11 +175,28 @@ def write_rollout(
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in poses[k, :3, 3])
         writer.add("/ee_pose", pose, log + 1000, stamp)
         if not stale:
-            twist = Twist()
             v = result.twist[k, row]
+            if tool_frame:  # [v; ω]_tool = Rᵀ [v; ω]_base
+                rotation = poses[k, :3, :3]
+                v = np.concatenate([rotation.T @ v[:3], rotation.T @ v[3:]])
+                message = TwistStamped()
+                message.header.stamp = state.header.stamp
+                message.header.frame_id = tool_frame
+                twist = message.twist
+            else:
+                message = twist = Twist()
             twist.linear.x, twist.linear.y, twist.linear.z = (float(x) for x in v[:3])
             twist.angular.x, twist.angular.y, twist.angular.z = (float(x) for x in v[3:])
-            writer.add("/twist_cmd", twist, log)  # t = 0 of the review: the first twist
+            writer.add("/twist_cmd", message, log)  # t = 0 of the review: the first twist
+        if parameter_change is not None and abs(t - parameter_change[0]) < result.dt / 2:
+            event = ParameterEvent(node="/ik_node")
+            event.changed_parameters = [
+                Parameter(
+                    name=parameter_change[1],
+                    value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=parameter_change[2]),
+                )
+            ]
+            writer.add("/parameter_events", event, log + 6000)
         qdot = np.zeros(robot.dof) if stale else result.qdot[k, row]
         sigma = result.sigma[min(k, steps - 1), row]
         command = Float64MultiArray()
@@ -188,7 +213,8 @@ def write_rollout(
         status.layout.dim = [MultiArrayDimension(label=STATUS_LABEL, size=17, stride=17)]
         error = 0.0 if stale else float(np.linalg.norm(result.cartesian_error[k, row]))
         status.data = pack_status(code, sigma, damping, error, float(np.linalg.norm(qdot)), 1.0)
-        writer.add("/ik_node/status", status, log + 4000)
+        if record_status:
+            writer.add("/ik_node/status", status, log + 4000)
         if k % 50 == 0:
             diagnostics = DiagnosticArray()
             diagnostics.status = [DiagnosticStatus(name="ik_node", message="ok")]

@@ -201,3 +201,32 @@ def test_a_damaged_middle_keeps_what_precedes_it(tmp_path, irb):
     recording = read_recording(damaged)
     assert recording.truncated and recording.problems
     assert 0 < recording.topics["/joint_states"].count < 500
+
+
+def test_tool_frame_twists_without_status_are_recomputed_from_the_model(tmp_path, irb):
+    """TwistStamped in the tool frame and no status topic: σ, λ and ė_x come from the joint states, the
+    commands, the recorded model and method — and equal the rollout's."""
+    trajectory, robot, result = irb
+    writer = ContractWriter(tmp_path / "stamped.mcap", stamped=True)
+    parameters = {**GDLS, **IK, "tool_frame": "tool0"}
+    write_rollout(
+        writer,
+        robot,
+        result,
+        0,
+        parameters,
+        trajectory.name,
+        tool_frame="tool0",
+        record_status=False,
+        parameter_change=(2.0, "lambda_max", 0.2),
+    )
+    writer.close()
+    review = review_recording(tmp_path / "stamped.mcap", draw_figures=False)
+    (analysis,) = review.analyses
+    assert any("no status topic" in note for note in analysis.notes)
+    trace = analysis.trace
+    np.testing.assert_allclose(trace.sigma, result.sigma[:, 0], atol=1e-9)
+    np.testing.assert_allclose(trace.damping, result.damping[:, 0], atol=1e-9)
+    np.testing.assert_allclose(trace.cartesian_error_norm, np.linalg.norm(result.cartesian_error[:, 0], axis=-1), atol=1e-9)
+    assert analysis.status_time == {} and "no ik_node status recorded" in review.summary
+    assert analysis.parameter_changes == ["2.00 s: lambda_max → 0.2"] and "lambda_max → 0.2" in review.summary

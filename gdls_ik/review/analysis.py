@@ -68,6 +68,7 @@ class Analysis:
         stale_events: (start s, length s) of each run of STALE_COMMAND status.
         command_gaps: (start s, length s) of each gap between twists longer than command_timeout.
         tracking: how the tracking error was computed.
+        parameter_changes: ik_node parameters changed during the run, ``t: name → value``.
         notes: caveats met while analysing.
     """
 
@@ -84,6 +85,7 @@ class Analysis:
     stale_events: list[tuple[float, float]] = field(default_factory=list)
     command_gaps: list[tuple[float, float]] = field(default_factory=list)
     tracking: str = ""
+    parameter_changes: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -186,12 +188,46 @@ def _joint_positions(messages: list[SimpleNamespace], robot: Robot, notes: list[
     return np.array(rows).reshape(-1, robot.dof), np.array(keep, dtype=int)
 
 
-def _twists(messages: list[SimpleNamespace]) -> Array:
+def _twists(messages: list[SimpleNamespace]) -> tuple[Array, list[str]]:
+    """``[v; ω]`` rows and each message's frame id ('' for plain Twist)."""
     out = np.empty((len(messages), 6))
+    frames = []
     for i, msg in enumerate(messages):
         twist = getattr(msg, "twist", msg)  # TwistStamped carries it in .twist
         out[i] = (twist.linear.x, twist.linear.y, twist.linear.z, twist.angular.x, twist.angular.y, twist.angular.z)
+        header = getattr(msg, "header", None)
+        frames.append(str(header.frame_id) if header is not None else "")
+    return out, frames
+
+
+def _in_base(twist: Array, frames: list[str], tool_frame: str, rotation: Array) -> Array:
+    """Tool-frame twists turned into the base frame, [v; ω]_base = [R v; R ω]_tool (as ik_node does)."""
+    tool = np.array([bool(tool_frame) and f == tool_frame for f in frames])
+    if not tool.any():
+        return twist
+    out = twist.copy()
+    out[tool, :3] = np.einsum("kij,kj->ki", rotation[tool], twist[tool, :3])
+    out[tool, 3:] = np.einsum("kij,kj->ki", rotation[tool], twist[tool, 3:])
     return out
+
+
+def _parameter_changes(recording: Recording, start: float) -> list[str]:
+    """``t: name → value`` for each parameter ik_node changed during the run (``/parameter_events``)."""
+    topic = recording.find("rcl_interfaces/msg/ParameterEvent")
+    if topic is None:
+        return []
+    messages, times = recording.decode(topic)
+    changes = []
+    for msg, t in zip(messages, times, strict=True):
+        if not str(msg.node).endswith("ik_node"):
+            continue
+        for parameter in msg.changed_parameters:
+            value = parameter.value
+            # rcl_interfaces/ParameterType: 1 bool, 2 integer, 3 double, 4 string; arrays are shown as '?'
+            values = {1: value.bool_value, 2: value.integer_value, 3: value.double_value, 4: value.string_value}
+            shown = values.get(value.type, "?")
+            changes.append(f"{t - start:.2f} s: {parameter.name} → {shown}")
+    return changes
 
 
 def _status(messages: list[SimpleNamespace]) -> tuple[Array, Array]:
@@ -243,8 +279,9 @@ def analyse(recording: Recording) -> Analysis:
     twists, twist_times = recording.decode(twist_topic) if twist_topic else ([], np.zeros(0))
     start = float(twist_times.min()) if len(twist_times) else float(first)
     analysis = Analysis(recording, robot, parameters, trajectory, None, None, stats, float(last - first), start, notes=notes)
-    twist = _twists(twists)
+    twist, frames = _twists(twists)
     twist_times = twist_times - start
+    analysis.parameter_changes = _parameter_changes(recording, start)
     timeout = parameters.get("command_timeout")
     if len(twist_times) > 1 and timeout:
         gaps = np.diff(twist_times)
@@ -275,6 +312,9 @@ def analyse(recording: Recording) -> Analysis:
     if robot is not None and states:
         q, keep = _joint_positions(states, robot, notes)
         state_times = state_times[keep] - start
+        if len(q) and len(twist) and any(frames):
+            rotation = robot.forward(q[_nearest(state_times, twist_times)])[:, :3, :3]
+            twist = _in_base(twist, frames, str(parameters.get("tool_frame", "")), rotation)
 
     base = status_times if len(status_rows) else command_times
     if len(base) == 0 or len(qdot) == 0:

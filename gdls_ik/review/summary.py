@@ -68,6 +68,10 @@ def summary_text(analysis: Analysis) -> str:
         gaps = "; ".join(f"at {s:.2f} s ({d * 1000:.0f} ms)" for s, d in analysis.command_gaps[:10])
         more = f" (+{len(analysis.command_gaps) - 10} more)" if len(analysis.command_gaps) > 10 else ""
         lines.append(f"gaps       {len(analysis.command_gaps)} twist gap(s) > command_timeout: {gaps}{more}")
+    if analysis.parameter_changes:
+        lines.append(
+            f"params     {len(analysis.parameter_changes)} change(s) at run time: " + "; ".join(analysis.parameter_changes[:8])
+        )
     for note in [*rec.problems, *analysis.notes]:
         lines.append(f"note       {note}")
     return "\n".join(lines)
