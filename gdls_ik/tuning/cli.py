@@ -1,0 +1,272 @@
+"""``gdls-tune`` (``ros2 run gdls_ik tune``): tune a method's parameters offline and write them to a ROS 2 params file.
+
+    gdls-tune --robot irb2000 --max-joint-velocity 0.8 --seed 1 --out config/irb2000.yaml
+    gdls-tune --robot amtec --method mdls --objective trajectory --trajectory amtec_1
+    gdls-tune --table config/tuned_parameters.yaml --sigma-range auto
+
+Exit codes: 0 written (or printed with --dry-run); 1 no candidate met ‖q̇*‖ ≤ Δ (nothing written);
+2 bad input — one line on stderr, and any existing file untouched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, NoReturn
+
+from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.robot import load_robot
+from gdls_ik.tuning.params_file import ParamsFileError, atomic_write, check_writable, write_parameters
+from gdls_ik.tuning.progress import ProgressBar
+from gdls_ik.tuning.settings import (
+    CODINGS,
+    DEFAULT_BOUNDS,
+    OBJECTIVES,
+    REDUCTIONS,
+    SIGMA_SWEEPS,
+    TUNABLE,
+    TWIST_SETS,
+    TuneSettings,
+)
+from gdls_ik.tuning.table import TABLE_METHODS, TABLE_OBJECTIVES, TABLE_ROBOTS, build_table, render_table
+from gdls_ik.tuning.tuner import TuneResult, tune
+
+PROG = "gdls-tune"
+USAGE_ERROR = 2
+INFEASIBLE = 1
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{PROG}: {message}", file=sys.stderr)
+        raise SystemExit(USAGE_ERROR)
+
+
+def _parser() -> _Parser:
+    d = TuneSettings()
+    p = _Parser(prog=PROG, description=(__doc__ or "").split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.epilog = "\n".join((__doc__ or "").split("\n\n")[1:]) + "\nEvery choice is explained in docs/tuning.md."
+    problem = p.add_argument_group("problem (eq. 10-12)")
+    problem.add_argument("--robot", help="built-in robot or model path (default irb2000; table: irb2000 and amtec)")
+    problem.add_argument("--method", choices=TUNABLE, help="method to tune (default gdls; table: all)")
+    problem.add_argument(
+        "--max-joint-velocity", type=float, metavar="DELTA", help="Δ in rad/s (default: the robot's, config/tuning.yaml)"
+    )
+    problem.add_argument(
+        "--objective", choices=OBJECTIVES, help="static: eq. 11-12 on a σ grid; trajectory: rollouts (default static)"
+    )
+    problem.add_argument(
+        "--reduce", choices=REDUCTIONS, default=d.reduce, help="how ‖ė_x‖ is reduced over σ or time (default integral)"
+    )
+    problem.add_argument("--sigma-range", nargs="+", metavar="SIGMA", help="LOW HIGH, or 'auto' (default 0 0.07, the paper's)")
+    problem.add_argument("--sigma-points", type=int, default=d.sigma_points, help=f"σ grid points (default {d.sigma_points})")
+    problem.add_argument(
+        "--sigma-sweep", choices=SIGMA_SWEEPS, default=d.sigma_sweep, help="singular values σ replaces (default smallest)"
+    )
+    problem.add_argument(
+        "--configuration", type=float, nargs="+", metavar="Q", help="q for U and σ_i (default: the robot's near_singular)"
+    )
+    problem.add_argument(
+        "--twist-set", choices=TWIST_SETS, default=d.twist_set, help="twists from the speed caps (default worst)"
+    )
+    problem.add_argument(
+        "--twist", type=float, nargs=6, action="append", metavar="X", help="a fixed twist vx vy vz wx wy wz (repeatable)"
+    )
+    problem.add_argument("--twist-samples", type=int, default=d.twist_samples, help="size of the sphere twist set")
+    problem.add_argument("--max-linear-speed", type=float, metavar="V", help="m/s (default: the robot's, config/tuning.yaml)")
+    problem.add_argument("--max-angular-speed", type=float, metavar="W", help="rad/s (default: the robot's)")
+    problem.add_argument("--trajectory", action="append", metavar="NAME", help="trajectory objective: name or YAML (repeatable)")
+    problem.add_argument("--cdls-scope", choices=("smallest", "singular", "all"), default=d.cdls_scope, help="cdls variant")
+    ga = p.add_argument_group("genetic algorithm (Table 1)")
+    for name, (low, high) in DEFAULT_BOUNDS.items():
+        flag = "--" + name.replace("_", "-") + "-bounds"
+        ga.add_argument(
+            flag, type=float, nargs=2, metavar=("LOW", "HIGH"), help=f"search interval of {name} (default {low:g} {high:g})"
+        )
+    ga.add_argument("--bits", type=int, default=d.bits, help=f"bits per parameter (default {d.bits})")
+    ga.add_argument("--coding", choices=CODINGS, default=d.coding, help="how the bits read as an integer (default gray)")
+    ga.add_argument("--population", type=int, default=d.population, help=f"population size (default {d.population})")
+    ga.add_argument("--generations", type=int, default=d.generations, help=f"generation cap (default {d.generations})")
+    ga.add_argument(
+        "--saturate", type=int, default=d.saturate, help=f"stop after N generations with < --tolerance gain ({d.saturate})"
+    )
+    ga.add_argument("--tolerance", type=float, default=d.tolerance, help=f"relative gain counted as progress ({d.tolerance:g})")
+    ga.add_argument("--elitism", type=int, default=d.elitism, help=f"elite solutions kept (default {d.elitism})")
+    ga.add_argument("--crossover-probability", type=float, default=d.crossover_probability, help="default 0.9")
+    ga.add_argument(
+        "--mutation-probability", type=float, nargs=2, default=list(d.mutation_probability), metavar=("LOW_FIT", "HIGH_FIT"),
+        help="adaptive rates for below- and above-average solutions (default 0.10 0.02)",
+    )  # fmt: skip
+    ga.add_argument("--seed", type=int, default=d.seed, help=f"random seed (default {d.seed})")
+    out = p.add_argument_group("output")
+    out.add_argument("--out", type=Path, help="params file to merge into (default config/<robot>.yaml)")
+    out.add_argument("--node", default="ik_node", help="node section to write (default ik_node)")
+    out.add_argument("--dry-run", action="store_true", help="tune and print, write nothing")
+    out.add_argument("--table", type=Path, metavar="PATH", help="tune every robot × objective × method into a table instead")
+    out.add_argument("--jobs", type=int, default=1, help="table: tunes run in parallel processes (default 1)")
+    out.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _sigma_range(values: list[str] | None) -> tuple[float, float] | str:
+    if values is None:
+        return TuneSettings().sigma_range
+    if values == ["auto"]:
+        return "auto"
+    if len(values) != 2:
+        raise GdlsIkError("--sigma-range takes LOW HIGH or 'auto'")
+    try:
+        low, high = (float(v) for v in values)
+    except ValueError:
+        raise GdlsIkError(f"--sigma-range takes numbers or 'auto', got {' '.join(values)}") from None
+    return low, high
+
+
+def _settings(args: argparse.Namespace) -> TuneSettings:
+    bounds = {name: tuple(getattr(args, f"{name}_bounds")) for name in DEFAULT_BOUNDS if getattr(args, f"{name}_bounds")}
+    return TuneSettings(
+        robot=args.robot or "irb2000",
+        method=args.method or "gdls",
+        max_joint_velocity=args.max_joint_velocity,
+        objective=args.objective or "static",
+        reduce=args.reduce,
+        sigma_range=_sigma_range(args.sigma_range),
+        sigma_points=args.sigma_points,
+        sigma_sweep=args.sigma_sweep,
+        configuration=tuple(args.configuration) if args.configuration else None,
+        twist_set=args.twist_set,
+        twists=tuple(tuple(t) for t in args.twist) if args.twist else None,
+        twist_samples=args.twist_samples,
+        max_linear_speed=args.max_linear_speed,
+        max_angular_speed=args.max_angular_speed,
+        trajectories=tuple(args.trajectory) if args.trajectory else None,
+        cdls_scope=args.cdls_scope,
+        bounds={**DEFAULT_BOUNDS, **bounds},
+        bits=args.bits,
+        coding=args.coding,
+        population=args.population,
+        generations=args.generations,
+        saturate=args.saturate,
+        tolerance=args.tolerance,
+        crossover_probability=args.crossover_probability,
+        mutation_probability=tuple(args.mutation_probability),
+        elitism=args.elitism,
+        seed=args.seed,
+    )
+
+
+def summary(result: TuneResult) -> str:
+    """What a tune prints: the parameters, the objective and the constraint."""
+    values = "  ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in result.parameters.items())
+    s = result.settings
+    where = f"σ in [{s.sigma_range[0]:g}, {s.sigma_range[1]:.4g}]" if s.objective == "static" else ", ".join(s.trajectories or ())
+    return "\n".join(
+        [
+            f"{result.robot} {result.method}, {s.objective} objective ({where}), "
+            f"Δ = {result.max_joint_velocity:g} rad/s, seed {s.seed}",
+            f"  {values}",
+            f"  {result.objective_label} = {result.objective:.6g}   peak ‖q̇*‖ = {result.peak_joint_velocity:.6g} rad/s   "
+            f"margin {result.constraint_margin:.3g}",
+            f"  {result.generations} generations, {result.evaluations} candidates scored, {result.seconds:.2f} s",
+        ]
+    )
+
+
+#: The keys ik_node declares that a tune sets (config/ik_node.yaml); cdls_scope is not one of them.
+NODE_KEYS = ("method", "lambda_max", "epsilon", "gamma_max", "max_joint_velocity")
+
+
+def node_parameters(result: TuneResult) -> dict[str, Any]:
+    """What goes under ``ik_node: ros__parameters:``: the method, its tuned parameters and Δ."""
+    values = {"method": result.method, **result.parameters, "max_joint_velocity": result.max_joint_velocity}
+    return {k: v for k, v in values.items() if k in NODE_KEYS}
+
+
+def _run_one(args: argparse.Namespace, settings: TuneSettings) -> int:
+    robot = load_robot(settings.robot)
+    settings = replace(settings, robot=robot.name)
+    resolved = settings.resolve(robot)  # bad settings fail here, before any work
+    path = args.out or Path("config") / f"{robot.name}.yaml"
+    if not args.dry_run:
+        check_writable(path)
+    bar = None if args.quiet else ProgressBar("obj", float(resolved.max_joint_velocity or 0.0))
+    try:
+        result = tune(robot, settings=settings, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(summary(result))
+    for warning in result.warnings:
+        print(f"{PROG}: warning: {warning}", file=sys.stderr)
+    if not result.feasible:
+        print(f"{PROG}: not written: no parameters meet ‖q̇*‖ ≤ Δ; raise Δ, widen the bounds or lower the speeds", file=sys.stderr)
+        return INFEASIBLE
+    if args.dry_run:
+        return 0
+    if result.parameters.get("cdls_scope", "smallest") != "smallest":
+        print(f"{PROG}: warning: ik_node has no cdls_scope parameter; it runs cdls with scope 'smallest'", file=sys.stderr)
+    values = node_parameters(result)
+    write_parameters(path, values, result.provenance(), node=args.node)
+    keys = ", ".join(values)
+    print(f"wrote {path} ({args.node}: {keys})")
+    return 0
+
+
+def _run_table(args: argparse.Namespace, settings: TuneSettings, argv: list[str]) -> int:
+    robots = [args.robot] if args.robot else list(TABLE_ROBOTS)
+    objectives = [args.objective] if args.objective else list(TABLE_OBJECTIVES)
+    methods = [args.method] if args.method else list(TABLE_METHODS)
+    for robot in robots:  # fail on bad settings before hours of work
+        model = load_robot(robot)
+        for objective in objectives:
+            replace(settings, robot=model.name, objective=objective).resolve(model)
+    folder = Path(args.table).resolve().parent
+    if not folder.is_dir():
+        raise ParamsFileError(f"cannot write {args.table}: folder {folder} does not exist")
+    if args.jobs < 1:
+        raise GdlsIkError(f"--jobs must be >= 1, got {args.jobs}")
+
+    def report(result: TuneResult) -> None:
+        if not args.quiet:
+            print(summary(result), flush=True)
+            for warning in result.warnings:
+                print(f"{PROG}: warning: {warning}", file=sys.stderr)
+
+    table = build_table(replace(settings, robot=robots[0]), robots, objectives, methods, report, jobs=args.jobs)
+    header = (
+        "Tuned parameters per robot, objective and method, for the study (issue 5). Made by:\n"
+        f"  gdls-tune {shlex.join(argv)}\n"
+        "Each entry: the method's parameters (what gdls_ik.Resolver takes), then notes: the objective's value\n"
+        "and measure, the peak ‖q̇*‖ and the margin Δ − peak (>= 0: the constraint holds), the problem's settings,\n"
+        "seed and date. docs/tuning.md explains the objectives and why these differ from the paper's values."
+    )
+    atomic_write(Path(args.table), render_table(table, header))
+    print(f"wrote {args.table}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    if "--ros-args" in arguments:  # ros2 run may append ROS arguments; the tuner takes none
+        arguments = arguments[: arguments.index("--ros-args")]
+    args = _parser().parse_args(arguments)
+    try:
+        settings = _settings(args)
+        if args.table is not None:
+            return _run_table(args, settings, arguments)
+        return _run_one(args, settings)
+    except GdlsIkError as error:
+        print(f"{PROG}: {error}", file=sys.stderr)
+        return USAGE_ERROR
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted, nothing written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

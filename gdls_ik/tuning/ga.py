@@ -1,0 +1,147 @@
+"""The binary-coded genetic algorithm of section 5 (Table 1) on pygad, minimising a penalised objective.
+
+Each parameter is ``bits`` genes (0/1, most significant first), read as a reflected Gray code (default) or plain
+binary into an integer k, decoded to ``low + k/(2^bits − 1)·(high − low)``. Gray code makes neighbouring values
+one bit flip apart; in plain binary 0.125 → 0.1127 on [0, 1] flips 8 of 16 bits at once (a Hamming cliff),
+where a converged population can stall.
+Roulette selection (``rws``) needs positive fitness that grows as the penalised objective F falls: fitness =
+1/(F + tiny). The whole population goes to the objective in one call (``fitness_batch_size``); genomes already
+scored are looked up, not re-evaluated (pygad's adaptive mutation scores offspring before mutating them, and
+a converging population repeats itself). The best candidate ever scored is kept, whatever pygad does with it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pygad
+from numpy.typing import NDArray
+
+from gdls_ik.tuning.objective import Evaluation, penalised
+from gdls_ik.tuning.settings import TuneSettings
+
+Array = NDArray[np.float64]
+#: ``evaluate(values (B, k)) -> Evaluation``: the objective on decoded parameters, one row per candidate.
+Evaluate = Callable[[Array], Evaluation]
+#: ``progress(generation, generations, best objective, best peak ‖q̇‖)`` after each generation.
+Progress = Callable[[int, int, float, float], None]
+
+
+def decode(genes: NDArray[np.integer], bounds: Array, bits: int, coding: str = "gray") -> Array:
+    """Genes ``(B, k·bits)`` of 0/1 to parameter values ``(B, k)`` within ``bounds`` ``(k, 2)``."""
+    weights = 2.0 ** np.arange(bits - 1, -1, -1)
+    words = genes.reshape(len(genes), len(bounds), bits)
+    if coding == "gray":  # binary bit i = XOR of Gray bits 0..i
+        words = np.cumsum(words, axis=-1) & 1
+    integers = words @ weights
+    low, high = bounds[:, 0], bounds[:, 1]
+    return low + integers / (2.0**bits - 1.0) * (high - low)
+
+
+@dataclass(frozen=True)
+class GaOutcome:
+    """The best candidate of a run.
+
+    Attributes:
+        values: ``(k,)`` its decoded parameters.
+        objective, peak_joint_velocity: its scores.
+        score: its penalised objective.
+        generations: generations run (the stop criterion may end the run early).
+        evaluations: distinct genomes scored.
+        seconds: wall time of the run.
+    """
+
+    values: Array
+    objective: float
+    peak_joint_velocity: float
+    score: float
+    generations: int
+    evaluations: int
+    seconds: float
+
+
+class _Fitness:
+    """pygad's batched fitness: decode, look up or score, track the best."""
+
+    def __init__(self, evaluate: Evaluate, bounds: Array, settings: TuneSettings, delta: float, bound: float) -> None:
+        self.evaluate = evaluate
+        self.bounds = bounds
+        self.bits = settings.bits
+        self.coding = settings.coding
+        self.delta = delta
+        self.bound = bound
+        self.penalty = settings.penalty
+        self.tiny = 1e-12 * max(bound, 1e-300)
+        self.cache: dict[bytes, tuple[float, float, float]] = {}  # genome → (score, objective, peak)
+        self.best: tuple[float, float, float, bytes] | None = None
+        self.best_values: Array | None = None
+
+    def __call__(self, ga: pygad.GA, solutions: NDArray[np.integer], indices: object) -> Array:
+        packed = np.packbits(np.asarray(solutions, dtype=np.uint8), axis=1)
+        keys = [row.tobytes() for row in packed]
+        missing = list(dict.fromkeys(k for k in keys if k not in self.cache))
+        if missing:
+            position = {k: i for i, k in enumerate(keys)}
+            rows = np.asarray(solutions)[[position[k] for k in missing]]
+            values = decode(rows, self.bounds, self.bits, self.coding)
+            result = self.evaluate(values)
+            scores = penalised(result, self.delta, self.bound, self.penalty)
+            for i, key in enumerate(missing):
+                entry = (float(scores[i]), float(result.objective[i]), float(result.peak_joint_velocity[i]))
+                self.cache[key] = entry
+                if self.best is None or entry[0] < self.best[0]:
+                    self.best = (*entry, key)
+                    self.best_values = values[i].copy()
+        return np.array([1.0 / (self.cache[k][0] + self.tiny) for k in keys])
+
+
+def run_ga(
+    evaluate: Evaluate, bounds: Array, settings: TuneSettings, bound: float, progress: Progress | None = None
+) -> GaOutcome:
+    """Minimise the penalised objective of ``evaluate`` over ``bounds`` with pygad (settings resolved)."""
+    assert settings.max_joint_velocity is not None and settings.parents_mating is not None
+    fitness = _Fitness(evaluate, bounds, settings, settings.max_joint_velocity, bound)
+
+    history: list[float] = []
+
+    def on_generation(ga: pygad.GA) -> str | None:
+        assert fitness.best is not None
+        if progress is not None:
+            progress(ga.generations_completed, settings.generations, fitness.best[1], fitness.best[2])
+        # Stop criterion: the best penalised objective improved by less than `tolerance` (relative) over the
+        # last `saturate` generations. pygad's own saturate_N needs the best fitness to be exactly equal.
+        history.append(fitness.best[0])
+        if len(history) > settings.saturate:
+            before = history[-1 - settings.saturate]
+            if before - history[-1] <= settings.tolerance * abs(before):
+                return "stop"
+        return None
+
+    ga = pygad.GA(
+        num_generations=settings.generations,
+        num_parents_mating=settings.parents_mating,
+        sol_per_pop=settings.population,
+        num_genes=len(bounds) * settings.bits,
+        fitness_func=fitness,
+        fitness_batch_size=settings.population,
+        gene_space=[0, 1],
+        gene_type=int,
+        parent_selection_type="rws",
+        crossover_type=settings.crossover_type,
+        crossover_probability=settings.crossover_probability,
+        mutation_type="adaptive",
+        mutation_probability=list(settings.mutation_probability),
+        keep_elitism=settings.elitism,
+        on_generation=on_generation,
+        random_seed=settings.seed,
+        suppress_warnings=True,
+    )
+    start = time.perf_counter()
+    ga.run()
+    seconds = time.perf_counter() - start
+    assert fitness.best is not None and fitness.best_values is not None
+    score, objective, peak, _ = fitness.best
+    return GaOutcome(fitness.best_values, objective, peak, score, ga.generations_completed, len(fitness.cache), seconds)

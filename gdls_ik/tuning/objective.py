@@ -1,0 +1,350 @@
+"""What the GA minimises: eq. 10 — min ‖ė_x‖ subject to ‖q̇*‖ ≤ Δ — scored for a whole population at once.
+
+``StaticObjective`` is the paper's section 4: eq. 11 and eq. 12 on a grid of singular values σ at one
+configuration q (by default the robot's ``near_singular``), with U and the other singular values from J(q).
+The grid σ replaces the swept singular values of J(q) (``sigma_sweep``); every direction i then has its
+own σ_i and λ_i = λ(σ) from the method's damping law, and
+
+    ‖ė_x‖ = √(Σ_i (λ_i² / (σ_i² + λ_i²))² (U_iᵀẊ)²)          (11)
+    ‖q̇*‖  = √(Σ_i (σ_i / (σ_i² + λ_i²))² (U_iᵀẊ)²)           (12)
+
+(eq. 11 writes one σ in its denominators: with σ_i = σ on the swept direction and λ_i ≈ 0 on the others,
+which contribute nothing, the two readings agree.) ‖ė_x‖ is reduced over the σ grid and the twist set
+(``integral``: ∫ dσ of the mean over twists; ``mean``; ``max``); the constraint takes the peak ‖q̇*‖ over
+both, refined between grid points by a parabola through the largest sample and its neighbours.
+
+``TrajectoryObjective`` is the same problem on closed-loop rollouts: ‖ė_x‖ of eq. 8 reduced over the steps
+of one or more trajectories, the peak ‖q̇‖ of any step against Δ.
+
+Both return an :class:`Evaluation` per candidate; :func:`penalised` folds the constraint in (section 5: the
+penalty technique).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gdls_ik.exceptions import InvalidParameterError
+from gdls_ik.methods import METHODS
+from gdls_ik.resolver import DEFAULTS, Resolver
+from gdls_ik.robot import Robot
+from gdls_ik.rollout import rollout
+from gdls_ik.trajectory import Trajectory, load_trajectory
+from gdls_ik.tuning.settings import AUTO_SIGMA_REACH, TuneSettings, searched_parameters
+from gdls_ik.tuning.twists import axis_twists, sphere_twists, worst_twists
+
+Array = NDArray[np.float64]
+TWIST_DIM = 6
+#: Elements per (candidates, G, 6) work array in a block of :meth:`StaticObjective.evaluate` (0.2 MB).
+CACHE_ELEMENTS = 25_000
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Scores of ``P`` candidates.
+
+    Attributes:
+        objective: ``(P,)`` the reduced ‖ė_x‖ (eq. 11 or eq. 8).
+        peak_joint_velocity: ``(P,)`` the largest ‖q̇*‖ (eq. 12 or the rollout's), rad/s.
+    """
+
+    objective: Array
+    peak_joint_velocity: Array
+
+
+class Objective(Protocol):
+    """A scored problem: ``evaluate`` maps parameter arrays ``(P,)`` by name to an :class:`Evaluation`."""
+
+    parameters: tuple[str, ...]
+    max_joint_velocity: float
+    #: An upper bound of the objective (everything fully damped): the penalty's offset.
+    bound: float
+    #: What ``objective`` measures, for reports.
+    label: str
+
+    def evaluate(self, values: Mapping[str, Array]) -> Evaluation: ...
+
+
+def penalised(evaluation: Evaluation, max_joint_velocity: float, bound: float, penalty: float) -> Array:
+    """Eq. 10 as one number to minimise: f when ‖q̇*‖ ≤ Δ, else f + bound·(1 + penalty·v), v = peak/Δ − 1.
+
+    ``bound`` is at least every feasible candidate's objective, so any feasible candidate beats any infeasible
+    one, and among infeasible ones the smaller violation wins.
+    """
+    peak, objective = evaluation.peak_joint_velocity, evaluation.objective
+    violation = np.maximum(peak / max_joint_velocity - 1.0, 0.0)
+    score = objective + np.where(violation > 0.0, bound * (1.0 + penalty * violation), 0.0)
+    # NaN or inf anywhere (a rollout that diverged) ranks last.
+    return np.where(np.isfinite(score) & np.isfinite(peak), score, np.inf)
+
+
+def _reduce_weights(sigma: Array, reduce: str) -> Array:
+    """Trapezoid weights (integral) or 1/G (mean) over the grid."""
+    if reduce == "mean":
+        return np.full(len(sigma), 1.0 / len(sigma))
+    step = np.diff(sigma)
+    weights = np.zeros(len(sigma))
+    weights[:-1] += step / 2
+    weights[1:] += step / 2
+    return weights
+
+
+def refined_peak(values: Array) -> Array:
+    """Max over the last axis of samples on an even grid, refined by a parabola through the top three.
+
+    For a smooth peak between grid points this recovers the true maximum to O(h⁴) instead of O(h²).
+    """
+    top = np.argmax(values, axis=-1)
+    peak = np.take_along_axis(values, top[..., None], -1)[..., 0]
+    inner = (top > 0) & (top < values.shape[-1] - 1)
+    left = np.take_along_axis(values, np.clip(top - 1, 0, None)[..., None], -1)[..., 0]
+    right = np.take_along_axis(values, np.clip(top + 1, None, values.shape[-1] - 1)[..., None], -1)[..., 0]
+    curvature = left - 2.0 * peak + right
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lift = np.where(inner & (curvature < 0.0), -((right - left) ** 2) / (8.0 * curvature), 0.0)
+    return peak + np.nan_to_num(lift, nan=0.0, posinf=0.0)
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """The σ grid, precomputed: σ_i by direction and sorted descending ``(G, 6)``, their squares, (U_iᵀẊ)² in
+    that order ``(G, 6, T)``, and the cells where the resolver's rcond guard can drop a direction."""
+
+    by_direction: Array
+    ordered: Array
+    ordered_squared: Array
+    components_squared: Array
+    small: tuple[NDArray[np.intp], NDArray[np.intp]]
+    small_tolerance: Array
+
+
+class StaticObjective:
+    """Eq. 11–12 over a σ grid at one configuration, for every candidate at once (see the module docstring)."""
+
+    def __init__(self, robot: Robot, settings: TuneSettings) -> None:
+        if settings.configuration is None or settings.max_joint_velocity is None:
+            raise InvalidParameterError("StaticObjective needs resolved settings (TuneSettings.resolve)")
+        self.method = settings.method
+        self.parameters = searched_parameters(settings.method)
+        self.max_joint_velocity = float(settings.max_joint_velocity)
+        self.reduce = settings.reduce
+        self.cdls_scope = settings.cdls_scope
+        self.configuration = np.asarray(settings.configuration, dtype=float)
+        jacobian = robot.jacobian(self.configuration)
+        u, s, vt = np.linalg.svd(jacobian)
+        self.u = u
+        self.vt = vt[:TWIST_DIM]
+        self.singular_values = np.concatenate([s, np.zeros(TWIST_DIM - len(s))])  # J with < 6 columns: zeros
+        self.swept = self._swept(self.singular_values, settings.sigma_sweep, settings.sigma_range[1])
+        self.twists = self._twists(settings)
+        self.components = self.twists @ u  # (T, 6): U_iᵀẊ_t
+        self.sigma = np.linspace(*settings.sigma_range, settings.sigma_points)
+        self.weights = _reduce_weights(self.sigma, self.reduce)
+        twist_norm = np.linalg.norm(self.twists, axis=1)
+        self.bound = float(twist_norm.max() if self.reduce == "max" else self.weights.sum() * twist_norm.mean())
+        self._grid = self._grid_for(self.sigma)
+        self.label = {"integral": "∫‖ė_x‖dσ", "mean": "mean ‖ė_x‖", "max": "max ‖ė_x‖"}[self.reduce] + " (eq. 11)"
+
+    @staticmethod
+    def _swept(sigma: Array, sweep: str, sigma_high: float) -> Array:
+        if sweep == "all":
+            return np.arange(TWIST_DIM)
+        if sweep == "singular":
+            below = np.flatnonzero(sigma < sigma_high)
+            if len(below):
+                return below
+        return np.array([TWIST_DIM - 1])
+
+    def _twists(self, settings: TuneSettings) -> Array:
+        if settings.twists is not None:
+            return np.asarray(settings.twists, dtype=float)
+        v, w = float(settings.max_linear_speed or 0.0), float(settings.max_angular_speed or 0.0)
+        if settings.twist_set == "worst":
+            return worst_twists(self.u[:, self.swept], v, w)
+        if settings.twist_set == "axes":
+            return axis_twists(v, w)
+        return sphere_twists(settings.twist_samples, v, w, settings.seed)
+
+    def _grid_for(self, sigma: Array) -> _Grid:
+        by_direction = np.tile(self.singular_values, (len(sigma), 1))
+        by_direction[:, self.swept] = sigma[:, None]
+        order = np.argsort(-by_direction, axis=1, kind="stable")  # the damping laws read σ descending
+        ordered = np.take_along_axis(by_direction, order, axis=1)
+        squared = np.square(self.components).T[order]  # (G, 6, T)
+        # The resolver's guard drops a direction with σ_i² + λ_i² ≤ (rcond·σ_1)²: only cells with σ_i that small can.
+        tolerance = np.square(DEFAULTS["rcond"] * ordered[:, :1])
+        small = np.nonzero(np.square(ordered) <= tolerance)
+        return _Grid(by_direction, ordered, np.square(ordered), squared, small, tolerance[small[0], 0])
+
+    def _values(self, values: Mapping[str, Array]) -> tuple[Array, Array, Array]:
+        count = len(next(iter(values.values())))
+        full = {p: np.broadcast_to(np.asarray(values.get(p, DEFAULTS[p]), dtype=float), (count,)) for p in self.parameters}
+        lam = full.get("lambda_max", np.full(count, DEFAULTS["lambda_max"]))
+        eps = full.get("epsilon", np.full(count, DEFAULTS["epsilon"]))
+        gamma = full.get("gamma_max", np.full(count, DEFAULTS["gamma_max"]))
+        return lam, eps, gamma
+
+    def norms(self, values: Mapping[str, Array], sigma: Array | None = None) -> tuple[Array, Array]:
+        """‖ė_x‖ and ‖q̇*‖, each ``(P, G, T)``, on the objective's grid or on ``sigma``."""
+        grid = self._grid if sigma is None else self._grid_for(sigma)
+        ordered = grid.ordered
+        law = METHODS[self.method].damping
+        if law is None:  # sdls clamps instead of damping: no closed form, solve the synthetic Jacobians
+            return self._resolver_norms(values, grid.by_direction)
+        lam_max, eps, _ = self._values(values)
+        # σ broadcast to (P, G, 6) (a view): dls, mdls and nakamura size their output by σ's shape.
+        sigma_p = np.broadcast_to(ordered, (len(lam_max), *ordered.shape))
+        lam = law(sigma_p, lam_max[:, None, None], eps[:, None, None], self.cdls_scope)  # (P, G, 6)
+        # In-place arithmetic on the (P, G, 6) arrays: the GA calls this twice a generation.
+        lam2 = np.square(lam)
+        denominator = lam2 + grid.ordered_squared
+        with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 where σ = λ = 0: fixed just below
+            inverse = np.divide(1.0, denominator)
+            error_gain = np.multiply(lam2, inverse, out=lam2)
+            speed_gain = np.multiply(inverse, ordered, out=inverse)
+        # The resolver's guard: an undamped (near-)zero direction is dropped, its whole component left as error.
+        if len(grid.small[0]):
+            rows, columns = grid.small
+            dropped = denominator[:, rows, columns] <= grid.small_tolerance
+            error_gain[:, rows, columns] = np.where(dropped, 1.0, error_gain[:, rows, columns])
+            speed_gain[:, rows, columns] = np.where(dropped, 0.0, speed_gain[:, rows, columns])
+        error = np.sqrt(np.einsum("pgi,git->pgt", np.square(error_gain, out=error_gain), grid.components_squared))  # (P, G, T)
+        speed = np.sqrt(np.einsum("pgi,git->pgt", np.square(speed_gain, out=speed_gain), grid.components_squared))
+        return error, speed
+
+    def _resolver_norms(self, values: Mapping[str, Array], by_direction: Array) -> tuple[Array, Array]:
+        """‖ė_x‖, ‖q̇*‖ through :class:`Resolver` on J(σ) = Σ_i σ_i U_i V_iᵀ (same U, V as J(q), σ_i swept)."""
+        count, points, twists = len(next(iter(values.values()))), len(by_direction), len(self.twists)
+        k = self.vt.shape[0]
+        jacobians = np.einsum("ik,gk,kj->gij", self.u[:, :k], by_direction[:, :k], self.vt)  # (G, 6, n)
+        rows = points * twists
+        jac = np.broadcast_to(jacobians[None, :, None], (count, points, twists, *jacobians.shape[1:])).reshape(
+            -1, *jacobians.shape[1:]
+        )
+        xdot = np.broadcast_to(self.twists, (count, points, twists, TWIST_DIM)).reshape(-1, TWIST_DIM)
+        params = {p: np.repeat(np.asarray(values[p], dtype=float), rows) for p in self.parameters}
+        solution = Resolver(self.method, cdls_scope=self.cdls_scope, **params).solve(jac, xdot)
+        shape = (count, points, twists)
+        return solution.cartesian_error_norm.reshape(shape), solution.qdot_norm.reshape(shape)
+
+    def reduce_norms(self, error: Array, speed: Array) -> Evaluation:
+        """Eq. 10's two numbers from per-grid-point norms ``(P, G, T)``."""
+        if self.reduce == "max":
+            objective = error.max(axis=(1, 2))
+        else:
+            objective = error.mean(axis=2) @ self.weights
+        return Evaluation(objective, refined_peak(speed.max(axis=2)))
+
+    def evaluate(self, values: Mapping[str, Array]) -> Evaluation:
+        count = len(next(iter(values.values())))
+        # Blocks of candidates whose (block, G, 6) arrays stay in cache: about twice as fast as one big block.
+        block = max(1, CACHE_ELEMENTS // (self.sigma.size * TWIST_DIM * len(self.twists)))
+        parts = [
+            self.reduce_norms(*self.norms({p: np.asarray(v)[i : i + block] for p, v in values.items()}))
+            for i in range(0, count, block)
+        ]
+        return Evaluation(np.concatenate([e.objective for e in parts]), np.concatenate([e.peak_joint_velocity for e in parts]))
+
+    def outside_peak(self, values: Mapping[str, float]) -> tuple[float, tuple[float, float]]:
+        """Peak ‖q̇*‖ just above the σ range, where the objective does not look, and the interval checked.
+
+        The interval reaches past where damping still acts (3ε, 2λ_max) and where the undamped speed
+        ‖U_sᵀẊ‖/σ of the swept directions falls to Δ/2.
+        """
+        high = float(self.sigma[-1])
+        swept = np.linalg.norm(self.components[:, self.swept], axis=1).max()
+        reach = max(
+            2.0 * high,
+            4.0 * swept / self.max_joint_velocity,
+            3.0 * values.get("epsilon", 0.0),
+            2.0 * values.get("lambda_max", 0.0),
+        )
+        sigma = np.linspace(high, reach, 801)
+        arrays = {p: np.array([float(v)]) for p, v in values.items() if p in self.parameters}
+        _, speed = self.norms(arrays, sigma)
+        return float(refined_peak(speed.max(axis=2))[0]), (high, reach)
+
+
+class TrajectoryObjective:
+    """Eq. 10 on closed-loop rollouts: ‖ė_x‖ (eq. 8) reduced over the steps, the peak ‖q̇‖ against Δ.
+
+    Every candidate is one row of one batched rollout per trajectory; the trajectories' reductions combine
+    as a sum (``integral``), a mean (``mean``) or a max (``max``).
+    """
+
+    def __init__(self, robot: Robot, settings: TuneSettings) -> None:
+        if not settings.trajectories or settings.max_joint_velocity is None:
+            raise InvalidParameterError("TrajectoryObjective needs resolved settings with trajectories")
+        self.robot = robot
+        self.method = settings.method
+        self.parameters = searched_parameters(settings.method)
+        self.max_joint_velocity = float(settings.max_joint_velocity)
+        self.reduce = settings.reduce
+        self.cdls_scope = settings.cdls_scope
+        self.trajectories = [self._checked(load_trajectory(t), robot) for t in settings.trajectories]
+        self.bound = float(
+            self._combine(np.array([self._reduce_steps(self._reference_speed(t), t.dt) for t in self.trajectories]))
+        )
+        self.label = {"integral": "Σ ∫‖ė_x‖dt", "mean": "mean ‖ė_x‖", "max": "max ‖ė_x‖"}[self.reduce] + " (eq. 8, rollouts)"
+
+    @staticmethod
+    def _checked(trajectory: Trajectory, robot: Robot) -> Trajectory:
+        if len(trajectory.q0) != robot.dof or (trajectory.robot and trajectory.robot != robot.name):
+            raise InvalidParameterError(f"trajectory {trajectory.name} is for robot {trajectory.robot or '?'}, not {robot.name}")
+        return trajectory
+
+    def _reference_speed(self, trajectory: Trajectory) -> Array:
+        reference = trajectory.reference(self.robot)
+        return np.linalg.norm(reference.at(np.arange(trajectory.steps) * trajectory.dt)[2], axis=-1)
+
+    def _reduce_steps(self, norms: Array, dt: float) -> Array:
+        if self.reduce == "integral":
+            return norms.sum(axis=0) * dt
+        return norms.mean(axis=0) if self.reduce == "mean" else norms.max(axis=0)
+
+    def _combine(self, per_trajectory: Array) -> Array:
+        if self.reduce == "integral":
+            return per_trajectory.sum(axis=0)
+        return per_trajectory.mean(axis=0) if self.reduce == "mean" else per_trajectory.max(axis=0)
+
+    def evaluate(self, values: Mapping[str, Array]) -> Evaluation:
+        params = {p: np.asarray(values[p], dtype=float) for p in self.parameters}
+        resolver = Resolver(self.method, cdls_scope=self.cdls_scope, **params)
+        objectives, peaks = [], []
+        for trajectory in self.trajectories:
+            result = rollout(self.robot, trajectory, [resolver])
+            error = np.linalg.norm(result.cartesian_error, axis=-1)  # (K, P)
+            objectives.append(self._reduce_steps(error, trajectory.dt))
+            peaks.append(np.linalg.norm(result.qdot, axis=-1).max(axis=0))
+        return Evaluation(self._combine(np.array(objectives)), np.max(peaks, axis=0))
+
+
+def auto_sigma_range(robot: Robot, settings: TuneSettings) -> tuple[float, float]:
+    """``[0, AUTO_SIGMA_REACH·σ_Δ]``, σ_Δ = max_t ‖U_sᵀẊ_t‖/Δ over the swept directions s (the smallest for
+    ``singular``, whose set itself depends on the range).
+
+    Below σ_Δ the undamped swept directions alone exceed Δ, so the damping must act there; the gdls optimum
+    has ε ≈ 1.2·σ_Δ (docs/tuning.md), and its Gaussian is below e⁻⁹ at 4·σ_Δ: the objective then sees all
+    the error the damping causes.
+    """
+    probe = StaticObjective(robot, replace(settings, sigma_range=(0.0, 1.0), sigma_points=3, sigma_sweep=_probe_sweep(settings)))
+    reach = np.linalg.norm(probe.components[:, probe.swept], axis=1).max() / float(settings.max_joint_velocity or 1.0)
+    if not reach > 0.0:
+        raise InvalidParameterError("sigma_range 'auto': the twists have no component along the swept directions")
+    return 0.0, float(AUTO_SIGMA_REACH * reach)
+
+
+def _probe_sweep(settings: TuneSettings) -> str:
+    return "smallest" if settings.sigma_sweep == "singular" else settings.sigma_sweep
+
+
+def make_objective(robot: Robot, settings: TuneSettings) -> StaticObjective | TrajectoryObjective:
+    """The objective ``settings.objective`` names (settings resolved)."""
+    if settings.objective == "trajectory":
+        return TrajectoryObjective(robot, settings)
+    return StaticObjective(robot, settings)

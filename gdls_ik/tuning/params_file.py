@@ -1,0 +1,283 @@
+"""Write tuned parameters into a ROS 2 params file (``--ros-args --params-file``), merging, atomically.
+
+The keys go under ``<node>: ros__parameters:`` (node ``ik_node`` by default). An existing file keeps every other
+key, node section and comment: the node's lines are edited in place when the file is plain block YAML, and the
+result is checked by parsing it; anything the line edit cannot do exactly (flow style, multi-line values) falls
+back to re-emitting the whole mapping — same values, comments lost. The write goes to a temporary file in the
+same folder, is fsynced and renamed over the target (``os.replace``): a reader, or a tuner killed at any
+moment, sees the old file or the new one, never a torn one.
+
+Provenance is a comment block at the top of the file (between :data:`BEGIN` and :data:`END`, YAML after
+``# ``), replaced by every tune. Comments because ``rcl_yaml_param_parser`` takes every top-level key as a node
+name and rejects a mapping without ``ros__parameters`` ("Cannot have a value before ros__parameters"); a
+sibling ``gdls_tune: ros__parameters:`` section would parse but would hand a node named gdls_tune parameters.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import re
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from gdls_ik.exceptions import GdlsIkError
+
+BEGIN = "# >>> gdls-tune provenance (rewritten by every tune; comments, ignored by ROS) >>>"
+END = "# <<< gdls-tune provenance <<<"
+PARAMETERS = "ros__parameters"
+_PLAIN = re.compile(r"^[A-Za-z_][A-Za-z0-9_./-]*$")
+_YAML_WORDS = {"true", "false", "yes", "no", "on", "off", "null", "y", "n", "~"}
+
+
+class ParamsFileError(GdlsIkError):
+    """A params file cannot be read, is not a ROS 2 params file, or cannot be written."""
+
+
+def format_value(value: Any) -> str:
+    """A parameter value as a YAML scalar that PyYAML and rcl_yaml_param_parser read back with the same type.
+
+    Floats keep a ``.`` (``1.0e-05``, ``0.0``) so neither parser reads them as integers or strings, and use
+    the shortest repr that round-trips exactly.
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ParamsFileError(f"cannot write a non-finite parameter value {value!r}")
+        text = repr(value)
+        if "e" in text and "." not in text:
+            text = text.replace("e", ".0e")
+        elif "." not in text and "e" not in text:
+            text += ".0"
+        return text
+    if isinstance(value, str):
+        if _PLAIN.match(value) and value.lower() not in _YAML_WORDS:
+            return value
+        return yaml.safe_dump(value, default_style="'").strip().removesuffix("...").strip()
+    raise ParamsFileError(f"unsupported parameter value {value!r}")
+
+
+def validate_params(data: Any, source: str) -> dict[str, Any]:
+    """``data`` (parsed YAML) as a params mapping, or ParamsFileError saying why it is not one.
+
+    The shape ``rcl_yaml_param_parser`` takes: top-level keys are node names (or namespaces, nesting), and
+    each node's mapping holds ``ros__parameters`` with a mapping of parameters.
+    """
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ParamsFileError(f"{source} is not a ROS 2 params file: expected a mapping of node names, got {type(data).__name__}")
+
+    def check(mapping: dict[Any, Any], where: str) -> None:
+        for key, value in mapping.items():
+            path = f"{where}{key}"
+            if not isinstance(key, str):
+                raise ParamsFileError(f"{source} is not a ROS 2 params file: key {key!r} is not a node name")
+            if key == PARAMETERS:
+                if value is not None and not isinstance(value, dict):
+                    raise ParamsFileError(f"{source} is not a ROS 2 params file: {path} is not a mapping")
+                continue
+            if not isinstance(value, dict):
+                raise ParamsFileError(f"{source} is not a ROS 2 params file: {path} has a value before {PARAMETERS}")
+            check(value, path + ".")
+
+    check(data, "")
+    return data
+
+
+def load_params_file(path: Path) -> tuple[str, dict[str, Any]]:
+    """The text and validated mapping of an existing params file ('' and {} when it does not exist)."""
+    if not path.exists():
+        return "", {}
+    if not path.is_file():
+        raise ParamsFileError(f"{path} is not a regular file")
+    try:
+        text = path.read_text()
+        data = yaml.safe_load(text)
+    except (OSError, UnicodeDecodeError) as error:
+        raise ParamsFileError(f"cannot read {path}: {error}") from None
+    except yaml.YAMLError as error:
+        raise ParamsFileError(f"{path} is not valid YAML: {str(error).splitlines()[0]}") from None
+    return text, validate_params(data, str(path))
+
+
+def check_writable(path: Path) -> None:
+    """Raise ParamsFileError unless ``path`` can be merged into and replaced (checked before a long tune)."""
+    target = Path(os.path.realpath(path))
+    folder = target.parent
+    if not folder.is_dir():
+        raise ParamsFileError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ParamsFileError(f"cannot write {path}: folder {folder} is not writable")
+    load_params_file(target)
+
+
+def node_key(data: dict[str, Any], node: str) -> str:
+    """The spelling of ``node``'s section in ``data`` (``ik_node`` or ``/ik_node``), ``node`` if absent."""
+    for key in (node, "/" + node.lstrip("/"), node.lstrip("/")):
+        if key in data:
+            return key
+    return node
+
+
+def merged(data: dict[str, Any], node: str, parameters: dict[str, Any]) -> dict[str, Any]:
+    """``data`` with ``parameters`` set under ``node``'s ``ros__parameters`` (a new mapping)."""
+    out = copy.deepcopy(data)
+    section = out.setdefault(node_key(out, node), {})
+    if not isinstance(section.get(PARAMETERS), dict):
+        section[PARAMETERS] = {}
+    section[PARAMETERS].update(parameters)
+    return out
+
+
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip(" "))
+
+
+def _content(line: str) -> bool:
+    stripped = line.strip()
+    return bool(stripped) and not stripped.startswith("#")
+
+
+def _key_line(line: str, indent: int) -> tuple[str, str] | None:
+    """``(key, rest)`` if ``line`` is a block-mapping key at exactly ``indent``."""
+    match = re.match(r"^( *)(['\"]?)([^'\":#{}\[\],]+)\2:(\s.*)?$", line)
+    if match is None or len(match.group(1)) != indent:
+        return None
+    return match.group(3).strip(), (match.group(4) or "").strip()
+
+
+def _edit_lines(text: str, node: str, parameters: dict[str, Any]) -> str | None:
+    """``text`` with the node's parameter lines set in place, or None where only a full re-emit can do it."""
+    lines = text.splitlines()
+    names = {node, "/" + node.lstrip("/"), node.lstrip("/")}
+    start = next((i for i, line in enumerate(lines) if (k := _key_line(line, 0)) and k[0] in names), None)
+    if start is None:  # no section yet: append one, the rest untouched
+        body = [f"{node}:", f"  {PARAMETERS}:", *(f"    {k}: {format_value(v)}" for k, v in parameters.items())]
+        head = text if not text or text.endswith("\n") else text + "\n"
+        return head + "\n".join(body) + "\n"
+    key = _key_line(lines[start], 0)
+    if key is None or (key[1] and not key[1].startswith("#")):
+        return None  # flow style: ik_node: {...}
+    end = next((i for i in range(start + 1, len(lines)) if _content(lines[i]) and _indent(lines[i]) == 0), len(lines))
+    body = [i for i in range(start + 1, end) if _content(lines[i])]
+    if not body:
+        return None
+    level = _indent(lines[body[0]])
+    head = next((i for i in body if (k := _key_line(lines[i], level)) and k[0] == PARAMETERS), None)
+    if head is None or (_key_line(lines[head], level) or ("", ""))[1].split("#")[0].strip():
+        return None
+    inner = [i for i in body if i > head]
+    block_end = next((i for i in inner if _indent(lines[i]) <= level), None)
+    members = [i for i in inner if block_end is None or i < block_end]
+    if not members:
+        return None
+    depth = _indent(lines[members[0]])
+    found: dict[str, int] = {}
+    for position, i in enumerate(members):
+        parsed = _key_line(lines[i], depth)
+        if parsed is None or parsed[0] not in parameters:
+            continue
+        following = members[position + 1] if position + 1 < len(members) else None
+        if following is not None and _indent(lines[following]) > depth:
+            return None  # a nested or multi-line value
+        found[parsed[0]] = i
+    for name, i in found.items():
+        comment = re.search(r"\s+#.*$", lines[i])
+        lines[i] = f"{' ' * depth}{name}: {format_value(parameters[name])}" + (comment.group(0) if comment else "")
+    missing = [f"{' ' * depth}{k}: {format_value(v)}" for k, v in parameters.items() if k not in found]
+    last = members[-1]
+    lines[last + 1 : last + 1] = missing
+    return "\n".join(lines) + "\n"
+
+
+def strip_provenance(text: str) -> str:
+    """``text`` without a provenance block (and the blank line after it)."""
+    pattern = re.compile(rf"^{re.escape(BEGIN)}\n(?:.*\n)*?{re.escape(END)}\n\n?", re.MULTILINE)
+    return pattern.sub("", text)
+
+
+def provenance_block(provenance: dict[str, Any]) -> str:
+    """The comment block: :data:`BEGIN`, the provenance as YAML behind ``# ``, :data:`END`."""
+    body = yaml.safe_dump(provenance, sort_keys=False, allow_unicode=True, default_flow_style=None, width=120)
+    return "\n".join([BEGIN, *(f"# {line}".rstrip() for line in body.splitlines()), END]) + "\n"
+
+
+def read_provenance(path: Path) -> dict[str, Any] | None:
+    """The provenance a tune recorded in ``path``, or None."""
+    text = Path(path).read_text()
+    match = re.search(rf"^{re.escape(BEGIN)}\n((?:.*\n)*?){re.escape(END)}$", text, re.MULTILINE)
+    if match is None:
+        return None
+    return yaml.safe_load("\n".join(line[2:] if line.startswith("# ") else line[1:] for line in match.group(1).splitlines()))
+
+
+def render(text: str, data: dict[str, Any], node: str, parameters: dict[str, Any], provenance: dict[str, Any] | None) -> str:
+    """The new file text: ``text`` merged with ``parameters``, provenance block on top; checked by parsing."""
+    expected = merged(data, node, parameters)
+    body = strip_provenance(text)
+    edited = _edit_lines(body, node, parameters)
+    if edited is None or _parse(edited) != expected:
+        edited = yaml.safe_dump(expected, sort_keys=False, allow_unicode=True, default_flow_style=False)
+    out = (provenance_block(provenance) + "\n" if provenance else "") + edited
+    if _parse(out) != expected:
+        raise ParamsFileError("internal error: the merged params file does not parse back to the merged values")
+    return out
+
+
+def _parse(text: str) -> Any:
+    try:
+        return yaml.safe_load(text) or {}
+    except yaml.YAMLError:
+        return None
+
+
+def atomic_write(path: Path, text: str) -> None:
+    """Replace ``path`` by ``text`` through a fsynced temporary file in the same folder and ``os.replace``."""
+    target = Path(os.path.realpath(path))  # through a symlink, replace the file it points to
+    mode = target.stat().st_mode & 0o7777 if target.exists() else None
+    try:
+        descriptor, temporary = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as error:
+        raise ParamsFileError(f"cannot write {path}: {error}") from None
+    try:
+        with os.fdopen(descriptor, "w") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(temporary, mode if mode is not None else 0o644)
+        os.replace(temporary, target)
+    except BaseException as error:
+        Path(temporary).unlink(missing_ok=True)
+        if isinstance(error, OSError):
+            raise ParamsFileError(f"cannot write {path}: {error}") from None
+        raise
+    try:  # make the rename itself durable
+        folder = os.open(target.parent, os.O_RDONLY)
+        try:
+            os.fsync(folder)
+        finally:
+            os.close(folder)
+    except OSError:
+        pass
+
+
+def write_parameters(
+    path: Path, parameters: dict[str, Any], provenance: dict[str, Any] | None = None, node: str = "ik_node"
+) -> None:
+    """Merge ``parameters`` into ``path``'s ``node`` section and replace the file atomically.
+
+    Raises:
+        ParamsFileError: the existing file is unreadable or not a params file, or the folder is not writable;
+            the file is then untouched.
+    """
+    path = Path(path)
+    text, data = load_params_file(Path(os.path.realpath(path)))
+    atomic_write(path, render(text, data, node, parameters, provenance))
