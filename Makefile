@@ -9,7 +9,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_DOMAIN_ID ?= 77
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: venv demo test lint bench clean
+.PHONY: venv demo test lint bench bench-node clean
 
 venv: $(STAMP)
 
@@ -20,8 +20,10 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(BIN)/pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
+# The closed loop as separate processes over DDS (ik_node, sim_arm, twist_player), recorded to runs/*.mcap and
+# summarised; runs/latest.mcap points at the newest recording, for steps appended after it.
 demo: venv
-	$(BIN)/gdls-compare --trajectory irb2000_1
+	$(BIN)/gdls-demo --trajectory irb2000_1
 
 lint: venv
 	$(BIN)/ruff check .
@@ -32,6 +34,10 @@ test: venv lint
 
 bench: venv
 	$(BIN)/python bench/step.py
+
+# ik_node at 1 kHz against a bare relay in the same run: twist->command latency, missed cycles, CPU.
+bench-node: venv
+	$(BIN)/python bench/node_latency.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache

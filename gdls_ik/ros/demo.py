@@ -1,0 +1,254 @@
+"""``demo``: the closed loop as separate processes over real DDS, recorded, then summarised.
+
+    demo                                  # IRB 2000, trajectory 1 through the wrist singularity, G-DLS
+    demo --trajectory amtec_1 --method dls
+
+Starts ik_node (recording), sim_arm (at the trajectory's q0) and twist_player (the trajectory, closed loop
+from ee_pose) on a private ROS_DOMAIN_ID with localhost-only discovery, waits for the player to finish,
+stops the nodes with SIGINT (ik_node then finishes the MCAP), and prints a summary of the recording.
+IK parameters: config/ik_node.yaml, then the tuner's config/<robot>.yaml when it exists, else the paper's
+values for the method (config/paper_parameters.yaml).
+
+``run_demo`` returns a :class:`DemoResult`; steps after the run (e.g. a review of ``result.recording``)
+take it from there, see ``main``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.paper import paper_parameters
+from gdls_ik.robot import config_dir
+from gdls_ik.ros.recorder import recording_file_name
+from gdls_ik.run_summary import RunSummary, read_recording, summarize
+from gdls_ik.trajectory import builtin_trajectories, load_trajectory
+
+NODES = ("ik_node", "sim_arm", "twist_player")
+
+
+@dataclass
+class DemoResult:
+    """What a run left: the recording, its summary, and how each process ended."""
+
+    recording: Path
+    summary: RunSummary | None
+    exit_codes: dict[str, int | None] = field(default_factory=dict)
+    log: Path | None = None
+    parameter_source: str = ""
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems and self.summary is not None
+
+
+def _flag(value: object) -> str:
+    """A -p value in ROS YAML syntax."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_flag(float(v)) for v in value) + "]"
+    return str(value)
+
+
+def _ros_args(params_files: list[Path], **parameters: object) -> list[str]:
+    args = ["--ros-args"]
+    for path in params_files:
+        args += ["--params-file", str(path)]
+    for name, value in parameters.items():  # after the files: -p wins
+        args += ["-p", f"{name.replace('__', '.')}:={_flag(value)}"]
+    return args
+
+
+def ik_parameter_source(robot: str, method: str) -> tuple[list[Path], dict[str, object], str]:
+    """The tuned parameter file for ``robot`` if the tuner wrote one, else the paper's values as overrides."""
+    tuned = config_dir() / f"{robot}.yaml"
+    if tuned.is_file():
+        return [tuned], {}, f"{tuned} (tuned)"
+    try:
+        table = paper_parameters(robot)
+    except GdlsIkError:
+        return [], {"method": method}, "config/ik_node.yaml defaults (no tuned file, no paper values for this robot)"
+    values: dict[str, object] = {"method": method, "max_joint_velocity": float(table["max_joint_velocity"])}
+    values.update({k: float(v) for k, v in (table.get(method) or {}).items()})
+    return [], values, f"the paper's values ({tuned.name} not found: the tuner has not written it)"
+
+
+def run_demo(
+    trajectory_name: str = "irb2000_1",
+    *,
+    robot: str | None = None,
+    method: str = "gdls",
+    folder: Path = Path("runs"),
+    rate_hz: float = 100.0,
+    domain_id: int | None = None,
+    timeout: float = 60.0,
+    echo: bool = True,
+) -> DemoResult:
+    """Run the loop once; see the module docstring."""
+    trajectory = load_trajectory(trajectory_name)
+    # The metadata names a built-in trajectory, or the file path of another, so a review can load it.
+    trajectory_spec = trajectory.name if trajectory.name in builtin_trajectories() else str(Path(trajectory_name).resolve())
+    robot = robot or trajectory.robot
+    folder.mkdir(parents=True, exist_ok=True)
+    tuned_files, ik_overrides, source = ik_parameter_source(robot, method)
+    # A tuned file names its own method; -p method would override it, so only the paper fallback sets it.
+    name = recording_file_name(robot, str(ik_overrides.get("method", _tuned_method(tuned_files) or method)))
+    recording = (folder / name).resolve()
+    log_path = recording.with_suffix(".log")
+    base = config_dir() / "ik_node.yaml"
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id if domain_id is not None else env.get("ROS_DOMAIN_ID", 10 + os.getpid() % 90))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    env["PYTHONUNBUFFERED"] = "1"
+    commands = {
+        "ik_node": _ros_args(
+            [base, *tuned_files],
+            robot=robot,
+            rate_hz=float(rate_hz),
+            recording__enabled=True,
+            recording__folder=str(recording.parent),
+            recording__file=recording.name,
+            recording__trajectory=trajectory_spec,
+            **ik_overrides,
+        ),
+        "sim_arm": _ros_args([base], robot=robot, initial_positions=list(trajectory.q0), rate_hz=float(rate_hz)),
+        "twist_player": _ros_args([base], trajectory=trajectory_spec, robot=robot, rate_hz=float(rate_hz), exit_when_done=True),
+    }
+    result = DemoResult(recording, None, log=log_path, parameter_source=source)
+    if echo:
+        print(f"{trajectory.name}: {trajectory.description} — {robot}, {trajectory.duration:g} s")
+        print(f"IK parameters: {source}")
+        print(f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, localhost discovery; node output in {log_path}")
+    processes: dict[str, subprocess.Popen[bytes]] = {}
+    with open(log_path, "wb") as log:
+        try:
+            for node in NODES:  # ik_node first: the recording covers the whole run
+                processes[node] = subprocess.Popen(
+                    [sys.executable, "-m", f"gdls_ik.ros.{node}", *commands[node]], stdout=log, stderr=subprocess.STDOUT, env=env
+                )
+            deadline = time.monotonic() + timeout + trajectory.duration
+            while processes["twist_player"].poll() is None and time.monotonic() < deadline:
+                if any(processes[n].poll() is not None for n in ("ik_node", "sim_arm")):
+                    result.problems.append("a node exited during the run")
+                    break
+                time.sleep(0.05)
+            if processes["twist_player"].poll() is None:
+                result.problems.append(f"twist_player did not finish within {timeout:g} s")
+        finally:
+            result.exit_codes = _stop(processes)
+    for node, code in result.exit_codes.items():
+        if code != 0:
+            result.problems.append(f"{node} exited with {code}")
+    if recording.is_file():
+        result.summary = summarize(read_recording(recording))
+        _link_latest(recording)
+    else:
+        result.problems.append(f"no recording at {recording}")
+    return result
+
+
+def _tuned_method(files: list[Path]) -> str | None:
+    import yaml
+
+    for path in reversed(files):
+        try:
+            section = (yaml.safe_load(path.read_text()) or {}).get("ik_node", {}).get("ros__parameters", {})
+        except (OSError, yaml.YAMLError, AttributeError):
+            continue
+        if "method" in section:
+            return str(section["method"])
+    return None
+
+
+def _stop(processes: dict[str, subprocess.Popen[bytes]], grace: float = 10.0) -> dict[str, int | None]:
+    """SIGINT every node still running (ik_node finishes its MCAP), SIGKILL after ``grace`` s."""
+    for process in processes.values():
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    codes: dict[str, int | None] = {}
+    for node, process in processes.items():
+        try:
+            codes[node] = process.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            codes[node] = process.wait()
+    return codes
+
+
+def _link_latest(recording: Path) -> None:
+    """``<folder>/latest.mcap`` → the newest recording, for steps that run after the demo."""
+    latest = recording.parent / "latest.mcap"
+    try:
+        if latest.is_symlink() or latest.exists():
+            latest.unlink()
+        latest.symlink_to(recording.name)
+    except OSError:
+        pass
+
+
+def format_summary(result: DemoResult) -> str:
+    s = result.summary
+    if s is None:
+        return "no summary: " + "; ".join(result.problems)
+    counts = ", ".join(f"{k} {v}" for k, v in s.status_counts.items() if v)
+    size = result.recording.stat().st_size / 1e6
+    lines = [
+        f"recording: {result.recording} ({size:.2f} MB; also {result.recording.parent / 'latest.mcap'})",
+        f"  {sum(s.message_counts.values())} messages: " + ", ".join(f"{t} {n}" for t, n in s.message_counts.items()),
+        f"  {s.cycles} cycles over {s.duration:.2f} s of trajectory; status: {counts}",
+        "",
+        "| peak ‖q̇‖ rad/s | max position error mm | final position error mm | time damped s | time velocity-limited s "
+        "| min σ_min |",
+        "|---|---|---|---|---|---|",
+        f"| {s.peak_qdot_norm:.3f} | {s.max_position_error_mm:.2f} | {s.final_position_error_mm:.3f} | {s.time_damped:.2f} | "
+        f"{s.time_velocity_limited:.2f} | {s.min_sigma:.4f} |",
+    ]
+    if result.problems:
+        lines.append("problems: " + "; ".join(result.problems))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="demo", description=__doc__.splitlines()[0])
+    parser.add_argument("--trajectory", default="irb2000_1", help=f"one of {', '.join(builtin_trajectories())} or a YAML path")
+    parser.add_argument("--robot", help="robot model (default: the trajectory's)")
+    parser.add_argument("--method", default="gdls", help="resolver when no tuned file names one (default gdls)")
+    parser.add_argument("--folder", type=Path, default=Path("runs"), help="recording folder (default runs/)")
+    parser.add_argument("--rate", type=float, default=100.0, help="loop rate of ik_node, sim_arm and twist_player (Hz)")
+    parser.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else derived from the pid)")
+    parser.add_argument("--timeout", type=float, default=60.0, help="give up this long after the trajectory's end (s)")
+    args = parser.parse_args(argv)
+    try:
+        result = run_demo(
+            args.trajectory,
+            robot=args.robot,
+            method=args.method,
+            folder=args.folder,
+            rate_hz=args.rate,
+            domain_id=args.domain_id,
+            timeout=args.timeout,
+        )
+    except GdlsIkError as error:
+        print(f"demo: {error}", file=sys.stderr)
+        return 2
+    print(format_summary(result))
+    # Steps after the run (a review of result.recording, issue 5) go here.
+    if not result.ok and result.log is not None and result.log.is_file():
+        print("--- last lines of the node output ---\n" + "\n".join(result.log.read_text().splitlines()[-20:]), file=sys.stderr)
+    return 0 if result.ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

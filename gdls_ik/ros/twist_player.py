@@ -1,0 +1,133 @@
+"""``twist_player``: publishes a twist profile on ``twist_cmd`` at ``rate_hz`` so the loop runs without a keyboard.
+
+A paper trajectory by name (closed loop, from the ``ee_pose`` it sees) or a CSV/YAML table (open loop); the
+profiles are :mod:`gdls_ik.twist_profile`'s. It starts once ``ee_pose`` arrives (closed loop) and something
+subscribes ``twist_cmd``, plus ``start_delay``; the first twist it publishes is t = 0 of the trajectory. With
+a stale pose it publishes nothing, so ik_node stops on its command timeout. At the end it publishes one zero
+twist, and with ``exit_when_done`` the process exits.
+
+    twist_player --ros-args -p trajectory:=irb2000_1
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from rclpy.node import Node
+
+from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.robot import load_robot
+from gdls_ik.ros.conversions import pose_matrix, stamp, twist_message
+from gdls_ik.ros.runtime import EXECUTORS, Param, declare, main_for
+from gdls_ik.trajectory import load_trajectory
+from gdls_ik.twist_profile import TableTwist, TrajectoryTwist
+
+PARAMETERS: tuple[Param, ...] = (
+    Param("trajectory", "irb2000_1", "paper trajectory name or trajectory YAML path (closed loop)"),
+    Param("profile_file", "", "CSV/YAML twist table t,vx,vy,vz,wx,wy,wz (open loop); overrides trajectory"),
+    Param("robot", "", "robot model for the trajectory's reference (default: the trajectory's robot)"),
+    Param("rate_hz", 100.0, "publishing rate (Hz)"),
+    Param("start_delay", 0.5, "wait this long after ee_pose and a twist_cmd subscriber appear (s)"),
+    Param("settle_time", 0.5, "closed loop: keep correcting this long after the trajectory ends (s)"),
+    Param("pose_timeout", 0.2, "closed loop: publish nothing while ee_pose is older than this (s)"),
+    Param("twist_stamped", False, "publish TwistStamped with header.frame_id = frame_id"),
+    Param("frame_id", "", "frame of the stamped twists (ik_node's base_frame or tool_frame)"),
+    Param("exit_when_done", False, "exit after the profile ends"),
+    Param("executor", "events", f"rclpy executor: {', '.join(EXECUTORS)}"),
+)
+
+
+class TwistPlayerNode(Node):
+    def __init__(self, *, overrides: dict[str, Any] | None = None, **node_kwargs: Any) -> None:
+        super().__init__("twist_player", **node_kwargs)
+        values = declare(self, PARAMETERS, overrides)
+        if values["profile_file"]:
+            self.profile: TableTwist | TrajectoryTwist = TableTwist.load(values["profile_file"])
+        else:
+            trajectory = load_trajectory(values["trajectory"])
+            robot_name = values["robot"] or trajectory.robot
+            if not robot_name:
+                raise GdlsIkError(f"trajectory {trajectory.name} names no robot: set the robot parameter")
+            self.profile = TrajectoryTwist(trajectory, load_robot(robot_name), settle=float(values["settle_time"]))
+        self.executor_kind = values["executor"]
+        self._stamped = bool(values["twist_stamped"])
+        self._frame_id = str(values["frame_id"])
+        self._start_delay = float(values["start_delay"])
+        self._pose_timeout = float(values["pose_timeout"])
+        self._exit_when_done = bool(values["exit_when_done"])
+        self._publisher = self.create_publisher(TwistStamped if self._stamped else Twist, "twist_cmd", 10)
+        if self.profile.closed_loop:
+            self.create_subscription(PoseStamped, "ee_pose", self._on_pose, 10)
+        self._pose = None
+        self._pose_time = -1e300
+        self._ready_since: float | None = None
+        self._start: float | None = None
+        self.published = 0
+        self.finished = False
+        self.create_timer(1.0 / float(values["rate_hz"]), self._on_timer)
+        kind = "closed loop" if self.profile.closed_loop else "open loop"
+        self.get_logger().info(f"{self.profile.name}: {self.profile.duration:g} s, {kind}, {values['rate_hz']:g} Hz")
+
+    def _on_pose(self, message: PoseStamped) -> None:
+        try:
+            self._pose = pose_matrix(message)
+            self._pose_time = time.monotonic()
+        except ValueError as error:
+            self.get_logger().warning(f"rejected ee_pose: {error}", throttle_duration_sec=1.0)
+
+    def _on_timer(self) -> None:
+        try:
+            self._tick(time.monotonic())
+        except Exception as error:  # noqa: BLE001 - never die in a callback
+            self.get_logger().error(f"internal error: {error!r}", throttle_duration_sec=1.0)
+
+    def _tick(self, now: float) -> None:
+        if self.finished:
+            return
+        pose_fresh = now - self._pose_time <= self._pose_timeout
+        if self._start is None:
+            ready = (pose_fresh or not self.profile.closed_loop) and self._publisher.get_subscription_count() > 0
+            if not ready:
+                self._ready_since = None
+                return
+            self._ready_since = self._ready_since or now
+            if now - self._ready_since < self._start_delay:
+                return
+            self._start = now
+            self.get_logger().info(f"starting {self.profile.name}")
+        t = now - self._start
+        if t > self.profile.duration:
+            self._publish([0.0] * 6)
+            self.finished = True
+            self.get_logger().info(f"{self.profile.name} done after {self.published} twists")
+            return
+        if self.profile.closed_loop and not pose_fresh:
+            self.get_logger().warning("ee_pose is stale: not publishing", throttle_duration_sec=1.0)
+            return
+        self._publish(self.profile.twist(t, self._pose))
+
+    def _publish(self, values: Sequence[float]) -> None:
+        if self._stamped:
+            message = TwistStamped()
+            message.header.stamp = stamp(time.time_ns())
+            message.header.frame_id = self._frame_id
+            twist_message(values, message.twist)
+        else:
+            message = twist_message(values)
+        self._publisher.publish(message)
+        self.published += 1
+
+    @property
+    def exit_requested(self) -> bool:
+        return self.finished and self._exit_when_done
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return main_for(TwistPlayerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

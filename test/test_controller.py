@@ -1,0 +1,273 @@
+"""The IK loop's decisions without ROS: parameters, limits, staleness, inputs, status codes."""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from gdls_ik import InvalidInputError, InvalidParameterError, Resolver, load_robot
+from gdls_ik.command import TwistValidator
+from gdls_ik.controller import IkController
+from gdls_ik.ik_config import IkConfig
+from gdls_ik.joint_state import JointStateMatcher
+from gdls_ik.limits import JointLimits
+from gdls_ik.status import STATUS_FIELDS, StatusCode, unpack_status
+
+Q0 = np.array([0.0, np.pi / 12, -np.pi / 2, 0.0, 0.15, 0.0])
+GENERIC = np.array([0.3, 0.4, -1.2, 0.5, 0.9, -0.4])  # well away from singularities and limits
+
+
+@pytest.fixture(scope="module")
+def irb() -> object:
+    return load_robot("irb2000")
+
+
+def make(robot, **changes) -> IkController:
+    config = IkConfig().updated(**changes)
+    return IkController(robot, config)
+
+
+def feed(controller: IkController, q, twist, now: float = 0.0, frame: str = "") -> None:
+    controller.set_joint_state(list(controller.robot.joint_names), list(q), now)
+    controller.set_twist(list(twist), frame, now)
+
+
+# -- parameters ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("change", "word"),
+    [
+        ({"lambda_max": -0.1}, "lambda_max"),
+        ({"epsilon": 0.0}, "epsilon"),
+        ({"method": "magic"}, "method"),
+        ({"rate_hz": 0.0}, "rate_hz"),
+        ({"rate_hz": 1e6}, "rate_hz"),
+        ({"command_timeout": math.nan}, "command_timeout"),
+        ({"command_timeout": math.inf}, "command_timeout"),
+        ({"max_joint_velocity": -1.0}, "max_joint_velocity"),
+        ({"max_joint_acceleration": 0.0}, "max_joint_acceleration"),
+        ({"joint_limit_margin": -0.01}, "joint_limit_margin"),
+        ({"max_twist_linear": True}, "max_twist_linear"),
+        ({"nonsense": 1.0}, "nonsense"),
+    ],
+)
+def test_invalid_parameters_are_rejected_with_the_name(change, word):
+    with pytest.raises(InvalidParameterError, match=word):
+        IkConfig().updated(**change)
+
+
+def test_configure_keeps_the_old_parameters_on_error(irb):
+    controller = make(irb)
+    before = controller.config
+    with pytest.raises(InvalidParameterError):
+        controller.configure(IkConfig(lambda_max=-1.0))
+    assert controller.config is before
+    controller.configure(before.updated(epsilon=0.05, max_joint_acceleration=math.inf))
+    assert controller.config.epsilon == 0.05 and controller.resolver.epsilon == 0.05
+
+
+# -- the solution ---------------------------------------------------------------------------------------------
+def test_output_is_the_resolver_solution_when_nothing_limits(irb):
+    controller = make(irb, max_joint_acceleration=math.inf)
+    twist = np.array([0.05, -0.02, 0.03, 0.05, 0.0, -0.1])
+    feed(controller, GENERIC, twist)
+    cycle = controller.step(0.001)
+    expected = Resolver("gdls", lambda_max=0.09, epsilon=0.037).solve(irb.jacobian(GENERIC), twist)
+    np.testing.assert_allclose(cycle.qdot, expected.qdot, rtol=0, atol=1e-13)
+    status = unpack_status(cycle.status)
+    assert status["code"] in (StatusCode.OK, StatusCode.DAMPING) and status["velocity_scale"] == 1.0
+    np.testing.assert_allclose(status["sigma"], expected.sigma, atol=1e-13)
+    np.testing.assert_allclose(status["lambda"], expected.damping, atol=1e-15)
+    assert status["qdot_norm"] == pytest.approx(np.linalg.norm(expected.qdot))
+    assert status["cartesian_error_norm"] == pytest.approx(np.linalg.norm(expected.cartesian_error), abs=1e-15)
+    assert len(cycle.status) == len(STATUS_FIELDS)
+
+
+def test_speed_limits_scale_the_whole_vector(irb):
+    controller = make(irb, max_joint_acceleration=math.inf, max_joint_velocity=0.3)
+    twist = np.array([0.4, -0.2, 0.3, 0.0, 0.0, 0.0])
+    feed(controller, GENERIC, twist)
+    cycle = controller.step(0.001)
+    raw = Resolver("gdls").solve(irb.jacobian(GENERIC), twist).qdot
+    assert np.linalg.norm(raw) > 0.3
+    np.testing.assert_allclose(np.linalg.norm(cycle.qdot), 0.3, rtol=1e-12)
+    np.testing.assert_allclose(cycle.qdot / np.linalg.norm(cycle.qdot), raw / np.linalg.norm(raw), atol=1e-12)  # direction kept
+    assert cycle.code == StatusCode.VELOCITY_LIMITED
+    assert unpack_status(cycle.status)["velocity_scale"] == pytest.approx(0.3 / np.linalg.norm(raw))
+
+
+def test_per_joint_speed_limit(irb):
+    limits = JointLimits(irb.lower, irb.upper, np.array([1.0, 1.0, 1.0, 0.1, 1.0, 1.0]))
+    qdot = np.array([0.2, 0.1, 0.0, 0.4, 0.0, -0.3])
+    assert limits.speed_scale(qdot) == pytest.approx(0.25)
+    assert limits.speed_scale(qdot * 0.1) == 1.0
+
+
+def test_a_joint_in_its_margin_does_not_move_further(irb):
+    controller = make(irb, max_joint_acceleration=math.inf, joint_limit_margin=0.1)
+    q = GENERIC.copy()
+    q[1] = irb.upper[1] - 0.05  # joint_2 inside its upper margin
+    jac = irb.jacobian(q)
+    free = Resolver("gdls").solve(jac, np.array([0.0, 0.0, 0.05, 0, 0, 0])).qdot
+    twist = np.array([0.0, 0.0, 0.05, 0, 0, 0]) * (1 if free[1] > 0 else -1)  # a motion that drives joint_2 up
+    feed(controller, q, twist)
+    cycle = controller.step(0.001)
+    assert cycle.qdot[1] == 0.0 and cycle.code == StatusCode.JOINT_LIMIT
+    assert np.linalg.norm(cycle.qdot) > 0  # the other joints carry the motion
+    # the opposite twist moves joint_2 away from the limit: allowed
+    controller.set_twist(list(-twist), "", 0.002)
+    back = controller.step(0.002)
+    assert back.qdot[1] < 0 and back.code != StatusCode.JOINT_LIMIT
+
+
+def test_acceleration_limit_moves_along_a_line(irb):
+    limits = JointLimits(irb.lower, irb.upper, irb.velocity_limit, max_acceleration=2.0)
+    previous = np.zeros(6)
+    target = np.array([0.4, -0.2, 0.0, 0.1, 0.0, 0.0])
+    out = limits.limit_acceleration(previous, target, 0.01)
+    assert np.max(np.abs(out)) == pytest.approx(0.02)
+    np.testing.assert_allclose(out / np.linalg.norm(out), target / np.linalg.norm(target))
+    np.testing.assert_array_equal(limits.limit_acceleration(target, target + 1e-4, 0.01), target + 1e-4)
+
+
+def test_stale_command_ramps_to_zero_then_holds_zero(irb):
+    controller = make(irb, max_joint_acceleration=5.0, command_timeout=0.1)
+    period = 0.01
+    feed(controller, GENERIC, [0.1, 0.05, -0.05, 0, 0, 0.1])
+    t = 0.0
+    for _ in range(40):  # reach the target
+        t += period
+        feed(controller, GENERIC, [0.1, 0.05, -0.05, 0, 0, 0.1], t)
+        moving = controller.step(t)
+    assert np.max(np.abs(moving.qdot)) > 0.1
+    ramp = []
+    while t < 40 * period + 1.0:
+        t += period
+        controller.set_joint_state(list(irb.joint_names), list(GENERIC), t)
+        ramp.append(controller.step(t))
+    stale = [c for c in ramp if c.code == StatusCode.STALE_COMMAND]
+    assert stale, "the command never went stale"
+    peaks = [np.max(np.abs(c.qdot)) for c in stale]
+    assert all(b <= a + 1e-15 for a, b in itertools.pairwise(peaks))  # monotone ramp down
+    assert all(a - b <= 5.0 * period + 1e-12 for a, b in itertools.pairwise(peaks))  # within a_max
+    first_zero = next(i for i, p in enumerate(peaks) if p == 0.0)
+    assert first_zero <= math.ceil(peaks[0] / (5.0 * period)) + 1
+    assert all(p == 0.0 for p in peaks[first_zero:])
+
+
+def test_missing_or_stale_joint_state_stops(irb):
+    controller = make(irb, max_joint_acceleration=math.inf, joint_state_timeout=0.05)
+    controller.set_twist([0.1, 0, 0, 0, 0, 0], "", 0.0)
+    assert controller.step(0.0).code == StatusCode.NO_JOINT_STATE
+    controller.set_joint_state(list(irb.joint_names), list(GENERIC), 0.0)
+    assert np.any(controller.step(0.01).qdot != 0)
+    controller.set_twist([0.1, 0, 0, 0, 0, 0], "", 0.1)
+    cycle = controller.step(0.1)
+    assert cycle.code == StatusCode.NO_JOINT_STATE and not cycle.qdot.any()
+
+
+def test_rejected_twist_stops_rejected_joint_state_reports(irb):
+    controller = make(irb, max_joint_acceleration=math.inf)
+    feed(controller, GENERIC, [0.1, 0, 0, 0, 0, 0])
+    assert controller.step(0.001).qdot.any()
+    with pytest.raises(InvalidInputError):
+        controller.set_twist([math.nan, 0, 0, 0, 0, 0], "", 0.002)
+    cycle = controller.step(0.002)
+    assert cycle.code == StatusCode.INVALID_INPUT and not cycle.qdot.any()
+    controller.set_twist([0.1, 0, 0, 0, 0, 0], "", 0.003)
+    assert controller.step(0.003).code in (StatusCode.OK, StatusCode.DAMPING)
+    with pytest.raises(InvalidInputError):
+        controller.set_joint_state(["joint_1"], [0.0], 0.004)
+    cycle = controller.step(0.004)
+    assert cycle.code == StatusCode.INVALID_INPUT and cycle.qdot.any()  # the previous state is still fresh
+    assert controller.counters.rejected_twists == 1 and controller.counters.rejected_joint_states == 1
+
+
+def test_tool_frame_twist_is_rotated_into_the_base(irb):
+    controller = IkController(irb, IkConfig().updated(max_joint_acceleration=math.inf), tool_frame="tool0")
+    tool_twist = np.array([0.02, 0.01, -0.03, 0.1, 0.0, 0.05])
+    feed(controller, GENERIC, tool_twist, frame="tool0")
+    cycle = controller.step(0.001)
+    pose, jac = irb.forward_and_jacobian(GENERIC)
+    r = pose[:3, :3]
+    expected = Resolver("gdls").solve(jac, np.concatenate([r @ tool_twist[:3], r @ tool_twist[3:]])).qdot
+    np.testing.assert_allclose(cycle.qdot, expected, atol=1e-13)
+    # ... and the tool-frame motion is what the tool does: J q̇ in tool coordinates ≈ the twist (undamped here)
+    moved = jac @ cycle.qdot
+    np.testing.assert_allclose(np.concatenate([r.T @ moved[:3], r.T @ moved[3:]]), tool_twist, atol=1e-3)
+
+
+# -- inputs ---------------------------------------------------------------------------------------------------
+def test_joint_states_match_by_name_in_any_order():
+    matcher = JointStateMatcher(["a", "b", "c"])
+    np.testing.assert_array_equal(matcher.positions(["c", "x", "a", "b"], [3.0, math.nan, 1.0, 2.0]), [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(matcher.positions(["c", "x", "a", "b"], [30.0, 0.0, 10.0, 20.0]), [10.0, 20.0, 30.0])
+    np.testing.assert_array_equal(matcher.positions(["a", "b", "c"], [1.0, 2.0, 3.0]), [1.0, 2.0, 3.0])
+
+
+@pytest.mark.parametrize(
+    ("names", "positions", "why"),
+    [
+        (["a", "b"], [1.0, 2.0], "lacks c"),
+        (["a", "b", "c"], [1.0, 2.0], "3 names but 2 positions"),
+        (["a", "b", "c", "a"], [1.0, 2.0, 3.0, 4.0], "twice"),
+        (["a", "b", "c"], [1.0, math.inf, 3.0], "finite"),
+        (["a", "b", "c"], [1.0, 1e300, 3.0], "finite"),
+        ([], [], "lacks"),
+    ],
+)
+def test_malformed_joint_states_are_rejected(names, positions, why):
+    with pytest.raises(InvalidInputError, match=why):
+        JointStateMatcher(["a", "b", "c"]).positions(names, positions)
+
+
+@pytest.mark.parametrize(
+    ("values", "frame", "why"),
+    [
+        ([math.nan, 0, 0, 0, 0, 0], "", "not finite"),
+        ([0, 0, 0, 0, -math.inf, 0], "", "not finite"),
+        ([1e300, 0, 0, 0, 0, 0], "", "max_twist_linear"),
+        ([0, 0, 0, 1e200, 1e200, 0], "", "max_twist_angular"),
+        ([2.0, 0, 0, 0, 0, 0], "", "max_twist_linear"),
+        ([0, 0, 0, 0, 0], "", "6 components"),
+        ([0.1, 0, 0, 0, 0, 0], "camera", "neither"),
+    ],
+)
+def test_malformed_twists_are_rejected(values, frame, why):
+    with pytest.raises(InvalidInputError, match=why):
+        TwistValidator(1.5, 3.0, "base_link", "tool0").validate(values, frame)
+
+
+def test_valid_twist_frames():
+    validator = TwistValidator(1.5, 3.0, "base_link", "tool0")
+    assert not validator.validate([0.1, 0, 0, 0, 0, 0], "").in_tool_frame
+    assert not validator.validate([0.1, 0, 0, 0, 0, 0], "base_link").in_tool_frame
+    assert validator.validate([0.1, 0, 0, 0, 0, 0], "tool0").in_tool_frame
+
+
+def test_random_garbage_never_gives_a_non_finite_output(irb, rng):
+    controller = make(irb, max_joint_acceleration=50.0)
+    names = list(irb.joint_names)
+    specials = np.array([math.nan, math.inf, -math.inf, 1e300, -1e300, 0.0, 1e-310, 5.0])
+    t = 0.0
+    for _ in range(3000):
+        t += 0.001
+        values = rng.normal(scale=0.2, size=6)
+        mask = rng.random(6) < 0.1
+        values[mask] = rng.choice(specials, size=mask.sum())
+        with contextlib.suppress(InvalidInputError):
+            controller.set_twist(values.tolist(), "", t)
+        q = rng.uniform(-3, 3, size=6)
+        if rng.random() < 0.1:
+            q[rng.integers(6)] = rng.choice(specials)
+        order = rng.permutation(6)
+        with contextlib.suppress(InvalidInputError):
+            controller.set_joint_state([names[i] for i in order], q[order].tolist(), t)
+        cycle = controller.step(t)
+        assert np.isfinite(cycle.qdot).all() and np.isfinite(cycle.status).all()
+        assert np.all(np.abs(cycle.qdot) <= irb.velocity_limit + 1e-12)
+        assert np.linalg.norm(cycle.qdot) <= controller.config.max_joint_velocity + 1e-12
+    assert controller.counters.non_finite_outputs == 0

@@ -1,0 +1,308 @@
+"""ik_node with real rclpy in one process: its output against the core, staleness, fuzzing, parameters."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Twist, TwistStamped
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+from ros_support import Ros, check_stops
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from gdls_ik import Resolver, load_robot
+from gdls_ik.ros.conversions import twist_message
+from gdls_ik.ros.ik_node import IkNode
+from gdls_ik.run_summary import read_recording
+from gdls_ik.status import StatusCode, unpack_status
+
+GENERIC = np.array([0.3, 0.4, -1.2, 0.5, 0.9, -0.4])
+NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
+
+
+@pytest.fixture
+def ros():
+    harness = Ros()
+    yield harness
+    harness.close()
+
+
+@pytest.fixture(scope="module")
+def irb():
+    return load_robot("irb2000")
+
+
+class Probe:
+    """A test node: publishes twists and joint states, collects commands and status."""
+
+    def __init__(self, ros: Ros, stamped: bool = False) -> None:
+        self.node = ros.node("probe")
+        self.twist_pub = self.node.create_publisher(TwistStamped if stamped else Twist, "twist_cmd", 10)
+        self.state_pub = self.node.create_publisher(JointState, "joint_states", 10)
+        self.commands: list[tuple[float, np.ndarray]] = []
+        self.status: list[np.ndarray] = []
+        self.node.create_subscription(Float64MultiArray, "joint_velocity_cmd", self._on_command, 100)
+        self.node.create_subscription(Float64MultiArray, "ik_node/status", lambda m: self.status.append(np.array(m.data)), 100)
+
+    def _on_command(self, message: Float64MultiArray) -> None:
+        self.commands.append((time.monotonic(), np.array(message.data)))
+
+    def joint_state(self, q, names=NAMES) -> None:
+        self.state_pub.publish(JointState(name=list(names), position=[float(v) for v in q]))
+
+    def twist(self, values) -> None:
+        self.twist_pub.publish(twist_message(values))
+
+    def wait_matched(self, ros: Ros) -> None:
+        assert ros.spin_until(lambda: self.twist_pub.get_subscription_count() > 0 and self.state_pub.get_subscription_count() > 0)
+
+
+def ik_node(ros: Ros, **parameters) -> IkNode:
+    parameters.setdefault("recording.enabled", False)
+    return ros.add(IkNode(overrides=parameters, **ros.kwargs()))
+
+
+def settled(probe: Probe, ros: Ros, count: int = 3, timeout: float = 5.0) -> np.ndarray:
+    """The command once ``count`` consecutive ones are identical (the acceleration ramp is over)."""
+
+    def steady() -> bool:
+        tail = [c for _, c in probe.commands[-count:]]
+        return len(tail) == count and all(np.array_equal(tail[0], c) for c in tail) and np.any(tail[0] != 0)
+
+    assert ros.spin_until(steady, timeout), f"no steady command; last ones: {probe.commands[-3:]}"
+    return probe.commands[-1][1]
+
+
+def keep_feeding(probe: Probe, ros: Ros, q, twist, seconds: float) -> None:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        probe.joint_state(q, names=[NAMES[i] for i in (3, 0, 5, 1, 4, 2)] + ["gripper"])
+        probe.twist(twist)
+        ros.spin_for(0.01)
+
+
+def test_published_velocities_equal_the_core_solution(ros, irb):
+    node = ik_node(ros, rate_hz=200.0)
+    probe = Probe(ros)
+    probe.wait_matched(ros)
+    q = GENERIC
+    twist = np.array([0.05, -0.02, 0.03, 0.05, 0.0, -0.1])
+    reordered = [NAMES[i] for i in (3, 0, 5, 1, 4, 2)] + ["gripper"]
+    for _ in range(3):
+        probe.joint_state(np.append(q[[3, 0, 5, 1, 4, 2]], 0.02), names=reordered)  # by name, any order, extras ignored
+    keep_feeding(probe, ros, np.append(q[[3, 0, 5, 1, 4, 2]], 0.02), twist, 0.3)
+    command = settled(probe, ros)
+    expected = Resolver("gdls", lambda_max=0.09, epsilon=0.037).solve(irb.jacobian(q), twist)
+    np.testing.assert_allclose(command, expected.qdot, rtol=0, atol=1e-12)
+    status = unpack_status(probe.status[-1])
+    assert status["code"] in (StatusCode.OK, StatusCode.DAMPING)
+    np.testing.assert_allclose(status["sigma"], expected.sigma, atol=1e-12)
+    # the ramp up obeyed the acceleration limit (20 rad/s² at 200 Hz: ≤ 0.1 rad/s per cycle)
+    steps = np.diff(np.array([c for _, c in probe.commands]), axis=0)
+    assert np.abs(steps).max() <= 20.0 * 2 / 200.0 + 1e-12  # dt is capped at two periods
+    assert node.controller.counters.rejected_joint_states == 0
+
+
+def test_published_velocities_are_scaled_like_the_core_says(ros, irb):
+    ik_node(ros, rate_hz=200.0, max_joint_velocity=0.25, max_joint_acceleration=math.inf)
+    probe = Probe(ros)
+    probe.wait_matched(ros)
+    twist = np.array([0.3, -0.2, 0.2, 0.0, 0.0, 0.0])
+    keep_feeding(probe, ros, np.append(GENERIC[[3, 0, 5, 1, 4, 2]], 0.0), twist, 0.2)
+    command = settled(probe, ros)
+    raw = Resolver("gdls").solve(irb.jacobian(GENERIC), twist).qdot
+    scale = min(1.0, 0.25 / np.linalg.norm(raw), *(irb.velocity_limit / np.abs(raw)))
+    assert scale < 1.0
+    np.testing.assert_allclose(command, raw * scale, rtol=0, atol=1e-12)
+    assert unpack_status(probe.status[-1])["code"] == StatusCode.VELOCITY_LIMITED
+
+
+def test_tool_frame_twist_stamped(ros, irb):
+    ik_node(ros, rate_hz=200.0, twist_stamped=True, tool_frame="flange", max_joint_acceleration=math.inf)
+    probe = Probe(ros, stamped=True)
+    probe.wait_matched(ros)
+    tool_twist = np.array([0.02, 0.01, -0.03, 0.1, 0.0, 0.05])
+    end = time.monotonic() + 0.3
+    while time.monotonic() < end:
+        probe.joint_state(GENERIC)
+        message = TwistStamped()
+        message.header.frame_id = "flange"
+        twist_message(tool_twist, message.twist)
+        probe.twist_pub.publish(message)
+        ros.spin_for(0.01)
+    command = settled(probe, ros)
+    pose, jac = irb.forward_and_jacobian(GENERIC)
+    r = pose[:3, :3]
+    expected = Resolver("gdls").solve(jac, np.concatenate([r @ tool_twist[:3], r @ tool_twist[3:]])).qdot
+    np.testing.assert_allclose(command, expected, rtol=0, atol=1e-12)
+
+
+def test_stale_command_gives_zeros_within_timeout_plus_one_period_every_time(ros, tmp_path):
+    """20 stops. This VM's scheduler stalls processes by up to ~50 ms now and then (a bare sleep loop shows it),
+    so the bound is checked on the node's own clock, from its recording (ros_support.check_stops)."""
+    period, timeout = 0.01, 0.1
+    # The acceleration limit allows the whole stop in one cycle here; the ramp itself is tested in test_controller.
+    node = ik_node(
+        ros,
+        rate_hz=1 / period,
+        command_timeout=timeout,
+        joint_state_timeout=10.0,
+        max_joint_acceleration=1e4,
+        **{"recording.enabled": True, "recording.folder": str(tmp_path), "recording.file": "stale.mcap"},
+    )
+    probe = Probe(ros)
+    probe.wait_matched(ros)
+    trials, delays = 20, []
+    for trial in range(trials):
+        probe.commands.clear()
+        twist = [0.05 + 0.001 * trial, 0.0, 0.02, 0.0, 0.0, 0.0]
+        while not (probe.commands and np.any(probe.commands[-1][1] != 0)):
+            probe.joint_state(GENERIC)
+            probe.twist(twist)
+            ros.spin_for(0.005)
+        probe.joint_state(GENERIC)
+        probe.twist(twist)
+        last_twist = time.monotonic()
+        probe.commands.clear()
+        assert ros.spin_until(lambda: any(not c.any() for _, c in probe.commands), timeout=1.0), "never stopped"
+        first_zero = next(t for t, c in probe.commands if not c.any())
+        delays.append(first_zero - last_twist)
+        ros.spin_for(2 * period)
+        assert not any(c.any() for t, c in probe.commands if t >= first_zero)  # zeros from then on
+        assert unpack_status(probe.status[-1])["code"] == StatusCode.STALE_COMMAND
+    # End to end (two DDS hops and this process's scheduling): a coarse check, far below 2 × command_timeout.
+    assert max(delays) <= timeout + period + 0.06, f"stop delays (s): {np.round(delays, 4)}"
+    assert min(delays) >= timeout
+    node.close()
+    assert check_stops(read_recording(tmp_path / "stale.mcap"), ros.namespace, timeout, period) == trials
+    assert node.controller.counters.non_finite_outputs == 0
+
+
+def _fuzz_twists(rng: np.random.Generator, count: int) -> list[list[float]]:
+    specials = [math.nan, math.inf, -math.inf, 1e300, -1e300, 1e-310, 0.0, -0.0, 1.4, 1e6]
+    out = []
+    for _ in range(count):
+        values = rng.normal(scale=0.3, size=6).tolist()
+        for i in np.flatnonzero(rng.random(6) < 0.3):
+            values[i] = specials[rng.integers(len(specials))]
+        out.append(values)
+    return out
+
+
+def _fuzz_joint_state(rng: np.random.Generator) -> JointState:
+    kind = rng.integers(8)
+    names = list(NAMES)
+    positions = rng.uniform(-3, 3, size=6).tolist()
+    if kind == 0:  # a joint missing
+        del names[rng.integers(6)]
+        positions = positions[: len(names)]
+    elif kind == 1:  # extra joints, shuffled
+        names += ["gripper", "x"]
+        positions += [math.nan, 1e300]
+        order = rng.permutation(8)
+        names, positions = [names[i] for i in order], [positions[i] for i in order]
+    elif kind == 2:  # arrays of mismatched length
+        positions = positions[: rng.integers(6)]
+    elif kind == 3:  # non-finite or huge model joint
+        positions[rng.integers(6)] = [math.nan, math.inf, -math.inf, 1e300][rng.integers(4)]
+    elif kind == 4:  # duplicated name
+        names[rng.integers(1, 6)] = names[0]
+    elif kind == 5:  # empty
+        names, positions = [], []
+    elif kind == 6:  # names only, velocities instead of positions
+        return JointState(name=names, velocity=positions)
+    # kind 7: a valid one
+    return JointState(name=names, position=positions)
+
+
+def test_fuzzed_inputs_never_give_non_finite_output_nor_kill_the_node(ros, rng):
+    node = ik_node(ros, rate_hz=1000.0, trigger="twist", max_joint_acceleration=1e3)
+    probe = Probe(ros)
+    outputs: list[np.ndarray] = []
+    probe.node.create_subscription(Float64MultiArray, "joint_velocity_cmd", lambda m: outputs.append(np.array(m.data)), 1000)
+    probe.wait_matched(ros)
+    twists = _fuzz_twists(rng, 5000)
+    valid = serialize_message(JointState(name=NAMES, position=GENERIC.tolist()))
+    sent = 0
+    for k in range(1000):  # 1000 rounds of 10 inputs = 10 000, plus the valid states that keep the loop alive
+        for j in range(5):
+            probe.twist(twists[5 * k + j])
+        for _ in range(3):
+            probe.state_pub.publish(_fuzz_joint_state(rng))
+        if k % 2:  # undecodable CDR on the twist topic (Fast DDS refuses payloads above Twist's fixed 52 bytes)
+            probe.twist_pub.publish(rng.bytes(int(rng.integers(0, 53))))
+        else:
+            probe.state_pub.publish(valid[: int(rng.integers(0, len(valid)))])  # a truncated joint state
+        probe.state_pub.publish(valid)
+        sent += 10
+        assert ros.spin_until(lambda s=sent: node.messages_received >= s, timeout=5.0), "the node stopped receiving"
+    assert sent >= 10_000
+    ros.spin_for(0.05)
+    assert len(outputs) > 5000
+    stacked = np.array(outputs)
+    assert stacked.shape[1] == 6 and np.isfinite(stacked).all()
+    assert np.isfinite(np.array(probe.status)).all()
+    counters = node.controller.counters
+    assert counters.rejected_twists > 1000 and counters.rejected_joint_states > 1000 and counters.non_finite_outputs == 0
+    # still alive and correct afterwards
+    probe.commands.clear()
+    keep_feeding(probe, ros, np.append(GENERIC[[3, 0, 5, 1, 4, 2]], 0.0), [0.05, 0, 0, 0, 0, 0], 0.2)
+    expected = Resolver("gdls").solve(load_robot("irb2000").jacobian(GENERIC), np.array([0.05, 0, 0, 0, 0, 0])).qdot
+    np.testing.assert_allclose(settled(probe, ros), expected, atol=1e-12)
+
+
+def test_invalid_parameter_is_rejected_and_the_old_value_kept(ros, irb):
+    node = ik_node(ros, rate_hz=200.0, max_joint_acceleration=math.inf)
+    client = ros.node("param_client")
+    set_client = client.create_client(SetParameters, f"{ros.namespace}/ik_node/set_parameters")
+    get_client = client.create_client(GetParameters, f"{ros.namespace}/ik_node/get_parameters")
+    assert ros.spin_until(lambda: set_client.service_is_ready() and get_client.service_is_ready())
+
+    def call(client_, request):
+        future = client_.call_async(request)
+        assert ros.spin_until(future.done)
+        return future.result()
+
+    def set_remote(name: str, value) -> object:
+        kind = {float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}[type(value)]
+        field = {float: "double_value", str: "string_value"}[type(value)]
+        message = ParameterMsg(name=name, value=ParameterValue(type=kind, **{field: value}))
+        return call(set_client, SetParameters.Request(parameters=[message])).results[0]
+
+    for name, value, word in [("lambda_max", -0.5, "lambda_max"), ("epsilon", 0.0, "epsilon"), ("method", "magic", "method")]:
+        result = set_remote(name, value)
+        assert not result.successful and word in result.reason
+    assert not set_remote("robot", "panda").successful  # read-only
+    values = call(get_client, GetParameters.Request(names=["lambda_max", "epsilon", "method"])).values
+    assert (values[0].double_value, values[1].double_value, values[2].string_value) == (0.09, 0.037, "gdls")
+    assert node.controller.config.lambda_max == 0.09 and node.controller.config.method == "gdls"
+    # a valid change goes through and the output follows it
+    assert set_remote("epsilon", 0.2).successful
+    assert node.get_parameter("epsilon").value == 0.2 and node.controller.resolver.epsilon == 0.2
+    result = node.set_parameters([Parameter("max_joint_velocity", value=-1.0)])[0]  # the local API, same check
+    assert not result.successful and "max_joint_velocity" in result.reason
+    probe = Probe(ros)
+    probe.wait_matched(ros)
+    twist = np.array([0.02, 0.0, 0.02, 0.0, 0.05, 0.0])
+    keep_feeding(probe, ros, np.append(GENERIC[[3, 0, 5, 1, 4, 2]], 0.0), twist, 0.2)
+    expected = Resolver("gdls", lambda_max=0.09, epsilon=0.2).solve(irb.jacobian(GENERIC), twist).qdot
+    np.testing.assert_allclose(settled(probe, ros), expected, atol=1e-12)
+
+
+def test_no_joint_state_means_zeros(ros):
+    ik_node(ros, rate_hz=200.0)
+    probe = Probe(ros)
+    probe.wait_matched(ros)
+    for _ in range(20):
+        probe.twist([0.1, 0, 0, 0, 0, 0])
+        ros.spin_for(0.005)
+    assert ros.spin_until(lambda: len(probe.commands) > 5 and len(probe.status) > 5)
+    assert not any(c.any() for _, c in probe.commands)
+    assert unpack_status(probe.status[-1])["code"] == StatusCode.NO_JOINT_STATE

@@ -1,0 +1,228 @@
+"""The nodes as separate processes over real DDS (a private domain per test), the demo, and the ament layout."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped, Twist
+from ros_support import ROOT, Ros, check_stops, next_domain_id, output_of, ros_env, start_node, stop_node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from gdls_ik import Resolver, load_robot
+from gdls_ik.ros.conversions import twist_message
+from gdls_ik.ros.demo import run_demo
+from gdls_ik.run_summary import read_recording
+
+NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
+GENERIC = np.array([0.3, 0.4, -1.2, 0.5, 0.9, -0.4])
+
+
+@pytest.fixture
+def ros():
+    harness = Ros()
+    yield harness
+    harness.close()
+
+
+class Peer:
+    """The test's side of the graph: publishers and collected messages."""
+
+    def __init__(self, ros: Ros) -> None:
+        self.node = ros.node("peer")
+        self.twist = self.node.create_publisher(Twist, "twist_cmd", 10)
+        self.state = self.node.create_publisher(JointState, "joint_states", 10)
+        self.commands: list[tuple[float, np.ndarray]] = []
+        self.states: list[JointState] = []
+        self.poses: list[PoseStamped] = []
+        self.node.create_subscription(
+            Float64MultiArray, "joint_velocity_cmd", lambda m: self.commands.append((time.monotonic(), np.array(m.data))), 100
+        )
+        self.node.create_subscription(JointState, "joint_states", self.states.append, 100)
+        self.node.create_subscription(PoseStamped, "ee_pose", self.poses.append, 100)
+
+
+def test_cross_process_output_equals_the_core_solution_and_stale_stops(ros, tmp_path):
+    period, timeout = 0.01, 0.1
+    ik = start_node(
+        "ik_node",
+        {
+            "rate_hz": 1 / period,
+            "command_timeout": timeout,
+            "joint_state_timeout": 10.0,
+            "max_joint_acceleration": 1e4,
+            "recording.folder": str(tmp_path),
+            "recording.file": "cross.mcap",
+        },
+        ros.domain_id,
+        ros.namespace,
+    )
+    try:
+        peer = Peer(ros)
+        assert ros.spin_until(lambda: peer.twist.get_subscription_count() > 0, 30.0), output_of(ik)
+        twist = np.array([0.05, -0.02, 0.03, 0.05, 0.0, -0.1])
+        expected = Resolver("gdls", lambda_max=0.09, epsilon=0.037).solve(load_robot("irb2000").jacobian(GENERIC), twist).qdot
+
+        def converged() -> bool:
+            peer.state.publish(JointState(name=list(reversed(NAMES)), position=GENERIC[::-1].tolist()))
+            peer.twist.publish(twist_message(twist))
+            ros.spin_for(0.01)
+            return bool(peer.commands) and np.array_equal(peer.commands[-1][1], expected)
+
+        assert ros.spin_until(converged, 30.0), f"last command {peer.commands[-1:]} vs {expected}"  # bit for bit
+        trials = 20
+        for _ in range(trials):
+            peer.commands.clear()
+            while not (peer.commands and peer.commands[-1][1].any()):
+                peer.state.publish(JointState(name=NAMES, position=GENERIC.tolist()))
+                peer.twist.publish(twist_message(twist))
+                ros.spin_for(0.01)
+            sent = time.monotonic()
+            peer.twist.publish(twist_message(twist))
+            peer.commands.clear()
+            assert ros.spin_until(lambda: any(not c.any() for _, c in peer.commands), 2.0)
+            stop = next(t for t, c in peer.commands if not c.any())
+            assert timeout <= stop - sent <= timeout + period + 0.06
+    finally:
+        code, output = stop_node(ik)
+    assert code == 0, output
+    assert check_stops(read_recording(tmp_path / "cross.mcap"), ros.namespace, timeout, period) == trials
+
+
+def test_closed_loop_with_sim_arm_moves_the_tool_as_commanded(ros):
+    q0 = GENERIC.tolist()
+    sim = start_node("sim_arm", {"initial_positions": q0, "rate_hz": 100.0}, ros.domain_id, ros.namespace)
+    ik = start_node("ik_node", {"rate_hz": 100.0, "recording.enabled": False}, ros.domain_id, ros.namespace)
+    try:
+        peer = Peer(ros)
+        assert ros.spin_until(lambda: bool(peer.poses) and peer.twist.get_subscription_count() > 0, 30.0)
+        velocity = np.array([0.03, -0.02, 0.01])
+
+        def moving() -> bool:
+            peer.twist.publish(twist_message([*velocity, 0, 0, 0]))
+            ros.spin_for(0.01)
+            return bool(peer.commands) and peer.commands[-1][1].any()
+
+        assert ros.spin_until(moving, 30.0)
+        ros.spin_for(0.2)  # past the acceleration ramp
+        peer.poses.clear()
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            peer.twist.publish(twist_message([*velocity, 0, 0, 0]))
+            ros.spin_for(0.01)
+        stamps = np.array([p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 for p in peer.poses])
+        positions = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in peer.poses])
+        measured = np.polyfit(stamps - stamps[0], positions, 1)[0]
+        np.testing.assert_allclose(measured, velocity, atol=0.1 * np.linalg.norm(velocity))
+        # the arm reports the velocities ik_node commands (same joint order)
+        latest = peer.states[-1]
+        assert list(latest.name) == NAMES and np.abs(np.array(latest.velocity)).max() > 0
+        # no twist: ik_node goes stale, sim_arm stops
+        ros.spin_for(0.4)
+        assert not np.array(peer.states[-1].velocity).any()
+    finally:
+        results = [stop_node(p) for p in (ik, sim)]
+    assert all(code == 0 for code, _ in results), [out for _, out in results]
+
+
+def test_demo_runs_the_loop_and_summarises_the_recording(tmp_path):
+    short = tmp_path / "short_line.yaml"  # away from singularities, so the closed loop ends on the path
+    short.write_text(
+        "name: short_line\nrobot: irb2000\ndescription: a short straight line\n"
+        f"q0: {GENERIC.tolist()}\npath: {{type: offset, offset: [0.03, 0.06, -0.06]}}\n"
+        "duration: 1.0\ndt: 0.01\ngain: 5.0\nmax_joint_velocity: 0.8\n"
+    )
+    result = run_demo(str(short), folder=tmp_path / "runs", domain_id=next_domain_id(), timeout=40.0, echo=False)
+    assert result.ok, (result.problems, result.log.read_text()[-3000:] if result.log else "")
+    assert result.exit_codes == {"ik_node": 0, "sim_arm": 0, "twist_player": 0}
+    s = result.summary
+    assert 0 < s.peak_qdot_norm <= 0.8 + 1e-9  # Δ holds
+    assert np.isfinite(s.max_position_error_mm) and s.final_position_error_mm < s.max_position_error_mm + 1e-9
+    assert s.final_position_error_mm < 5.0  # the closed loop ends on the path
+    assert 0.9 < s.duration < 3.0 and s.cycles > 100
+    recording = read_recording(result.recording)
+    assert recording.complete and recording.metadata["trajectory"] == str(short)
+    assert (tmp_path / "runs" / "latest.mcap").resolve() == result.recording
+
+
+def test_ament_layout_finds_the_executables_like_ros2_run(tmp_path):
+    """colcon build into a temporary workspace; then ament_index_python finds what `ros2 run gdls_ik X` needs."""
+    colcon = Path(sys.executable).with_name("colcon")
+    if not colcon.exists():
+        pytest.fail("colcon is not installed in this venv: `make venv` installs requirements.txt")
+    build = subprocess.run(
+        [
+            str(colcon),
+            "--log-base",
+            "log",
+            "build",
+            "--base-paths",
+            str(ROOT),
+            "--build-base",
+            "build",
+            "--install-base",
+            "install",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
+    prefix = tmp_path / "install" / "gdls_ik"
+    site = next(prefix.glob("lib/python3*/site-packages"))
+    env = ros_env(next_domain_id())
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join([str(prefix), sys.prefix])
+    env["PYTHONPATH"] = str(site)
+    # ros2run's lookup: get_package_prefix(package) / lib / package / executable, executable bit set
+    probe = (
+        "import os, sys\n"
+        "from ament_index_python.packages import get_package_prefix, get_package_share_directory, get_resources\n"
+        "assert 'gdls_ik' in get_resources('packages')\n"
+        "prefix = get_package_prefix('gdls_ik')\n"
+        "for name in ('ik_node', 'sim_arm', 'twist_player', 'demo'):\n"
+        "    path = os.path.join(prefix, 'lib', 'gdls_ik', name)\n"
+        "    assert os.path.isfile(path) and os.access(path, os.X_OK), path\n"
+        "share = get_package_share_directory('gdls_ik')\n"
+        "items = ('package.xml', 'config/ik_node.yaml', 'config/robots/irb2000.yaml', 'config/trajectories/irb2000_1.yaml')\n"
+        "for item in items:\n"
+        "    assert os.path.isfile(os.path.join(share, item)), item\n"
+        "print(prefix)\n"
+    )
+    found = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=60)
+    assert found.returncode == 0, found.stderr
+    assert Path(found.stdout.strip()) == prefix
+    # the installed executable runs from the install (its own package code and share/config), not the source tree
+    executable = prefix / "lib" / "gdls_ik" / "ik_node"
+    process = subprocess.Popen(
+        [str(executable), "--ros-args", "-p", "recording.enabled:=false", "-p", "robot:=panda"],
+        env=env,
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    line = ""
+    deadline = time.monotonic() + 30
+    while "joints" not in line and time.monotonic() < deadline and process.poll() is None:
+        line = process.stdout.readline()
+    process.send_signal(signal.SIGINT)
+    rest, _ = process.communicate(timeout=15)
+    assert "panda (7 joints)" in line, line + rest
+    assert process.returncode == 0, rest
+    where = subprocess.run(
+        [sys.executable, "-c", "import gdls_ik.robot as r; print(r.__file__); print(r.config_dir())"],
+        env=env,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    module, config = where.stdout.split()
+    assert module.startswith(str(site)) and Path(config) == prefix / "share" / "gdls_ik" / "config"

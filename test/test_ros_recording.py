@@ -1,0 +1,239 @@
+"""MCAP recording: read back with mcap_ros2's decoder and rclpy's deserializer; clean and killed endings."""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped, Twist
+from mcap.reader import NonSeekingReader, make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import deserialize_message
+from ros_support import Ros, start_node, stop_node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from gdls_ik import load_robot
+from gdls_ik.ros.conversions import pose_message, twist_message
+from gdls_ik.ros.ik_node import IkNode
+from gdls_ik.ros.msg_definitions import message_definition
+from gdls_ik.run_summary import read_recording
+from gdls_ik.status import STATUS_FIELDS, StatusCode
+
+NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
+Q = [0.3, 0.4, -1.2, 0.5, 0.9, -0.4]
+WARMUP = 1e-3  # v_y of the twists sent before the streams
+DEPTH = 1000
+
+
+@pytest.fixture
+def ros():
+    harness = Ros()
+    yield harness
+    harness.close()
+
+
+def test_schema_text_is_rosbag2s_concatenation():
+    from gdls_ik.ros.msg_definitions import _share_dir
+
+    share = _share_dir("geometry_msgs")
+    vector3 = (share / "msg" / "Vector3.msg").read_text()
+    expected = (share / "msg" / "Twist.msg").read_text() + "\n" + "=" * 80 + "\nMSG: geometry_msgs/Vector3\n" + vector3
+    assert message_definition("geometry_msgs/msg/Twist") == expected
+    joint_state = message_definition("sensor_msgs/msg/JointState")
+    assert joint_state.count("MSG: std_msgs/Header\n") == 1 and joint_state.count("MSG: builtin_interfaces/Time\n") == 1
+    assert joint_state.index("MSG: std_msgs/Header") < joint_state.index("MSG: builtin_interfaces/Time")  # depth first
+    diagnostics = message_definition("diagnostic_msgs/msg/DiagnosticArray")
+    dependencies = ("diagnostic_msgs/DiagnosticStatus", "diagnostic_msgs/KeyValue", "std_msgs/Header", "builtin_interfaces/Time")
+    for dependency in dependencies:
+        assert diagnostics.count(f"MSG: {dependency}\n") == 1
+
+
+def test_recording_reads_back_with_the_counts_published(ros, tmp_path):
+    node = ros.add(
+        IkNode(
+            overrides={
+                "rate_hz": 200.0,
+                "recording.folder": str(tmp_path),
+                "recording.trajectory": "irb2000_1",
+                "recording.flush_period": 0.1,
+            },
+            **ros.kwargs(),
+        )
+    )
+    probe = ros.node("probe")
+    twist_pub = probe.create_publisher(Twist, "twist_cmd", 10)
+    state_pub = probe.create_publisher(JointState, "joint_states", 10)
+    pose_pub = probe.create_publisher(PoseStamped, "ee_pose", 10)
+    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in (twist_pub, state_pub, pose_pub)))
+    robot = load_robot("irb2000")
+    pose_channel = node._channels["ee_pose"]
+    sent_twists, sent_states, sent_poses = [], [], []
+    for k in range(150):
+        twist = [0.001 * k, 0.0, -0.001 * k, 0.0, 0.01, 0.0]
+        twist_pub.publish(twist_message(twist))
+        sent_twists.append(twist)
+        stamp_ns = 1_700_000_000_000_000_000 + k * 5_000_000
+        state = JointState(name=NAMES, position=Q)
+        state.header.stamp.sec, state.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        state_pub.publish(state)
+        sent_states.append(stamp_ns)
+        if k % 2 == 0:
+            pose_pub.publish(pose_message(robot.forward(np.array(Q)), "base_link", stamp_ns))
+            sent_poses.append(stamp_ns)
+        expected = (k + 1) * 2
+        assert ros.spin_until(lambda e=expected: node.messages_received >= e, timeout=5.0)
+    assert ros.spin_until(lambda: node.recorder.counts[pose_channel] >= len(sent_poses))
+    ros.spin_for(0.05)
+    cycles = node.controller.counters.cycles
+    path = node.recorder.path
+    node.close()
+    assert node.controller.counters.cycles == cycles
+
+    with open(path, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        header, summary = reader.get_header(), reader.get_summary()
+        assert header.profile == "ros2" and header.library.startswith("gdls_ik ")
+        assert {c.compression for c in summary.chunk_indexes} == {"zstd"} and len(summary.chunk_indexes) > 1
+        by_topic = {c.topic: c for c in summary.channels.values()}
+        ns = ros.namespace
+        for topic, type_name in [
+            (f"{ns}/twist_cmd", "geometry_msgs/msg/Twist"),
+            (f"{ns}/joint_states", "sensor_msgs/msg/JointState"),
+            (f"{ns}/joint_velocity_cmd", "std_msgs/msg/Float64MultiArray"),
+            (f"{ns}/ik_node/status", "std_msgs/msg/Float64MultiArray"),
+            (f"{ns}/ee_pose", "geometry_msgs/msg/PoseStamped"),
+            ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+        ]:
+            channel = by_topic[topic]
+            schema = summary.schemas[channel.schema_id]
+            assert (schema.name, schema.encoding, channel.message_encoding) == (type_name, "ros2msg", "cdr")
+            assert schema.data.decode() == message_definition(type_name)
+        counts = summary.statistics.channel_message_counts
+        assert counts[by_topic[f"{ns}/twist_cmd"].id] == len(sent_twists)
+        assert counts[by_topic[f"{ns}/joint_states"].id] == len(sent_states)
+        assert counts[by_topic[f"{ns}/ee_pose"].id] == len(sent_poses)
+        assert counts[by_topic[f"{ns}/joint_velocity_cmd"].id] == cycles
+        assert counts[by_topic[f"{ns}/ik_node/status"].id] == cycles
+        decoded: dict[str, list] = {}
+        for _schema, channel, message, value in reader.iter_decoded_messages():
+            decoded.setdefault(channel.topic, []).append((message, value))
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+
+    # mcap_ros2's decoder and rclpy's deserializer agree with what was published, in order
+    twists = decoded[f"{ns}/twist_cmd"]
+    for sent, (message, value) in zip(sent_twists, twists, strict=True):
+        native = deserialize_message(message.data, Twist)
+        assert [native.linear.x, native.linear.y, native.linear.z, native.angular.x, native.angular.y, native.angular.z] == sent
+        assert value.linear.x == sent[0] and value.angular.y == sent[4]
+        assert message.publish_time == message.log_time  # unstamped: receive time
+    states = decoded[f"{ns}/joint_states"]
+    assert [m.publish_time for m, _ in states] == sent_states  # stamped: the header stamp
+    assert all(list(deserialize_message(m.data, JointState).position) == Q for m, _ in states)
+    commands = decoded[f"{ns}/joint_velocity_cmd"]
+    native = [deserialize_message(m.data, Float64MultiArray) for m, _ in commands]
+    assert all(len(c.data) == 6 and np.isfinite(c.data).all() for c in native)
+    assert [list(c.data) for c in native] == [list(v.data) for _, v in commands]
+    status = decoded[f"{ns}/ik_node/status"]
+    assert status[0][1].layout.dim[0].label == ",".join(STATUS_FIELDS)
+    log_times = [m.log_time for m, _ in commands]
+    assert log_times == sorted(log_times) and 0 < log_times[-1] - log_times[0] < 60e9
+
+    # the metadata record of docs/recording.md: enough to recompute everything
+    record = metadata["gdls_ik"]
+    assert set(record) == {"format_version", "robot", "robot_model", "joint_names", "ik_parameters", "trajectory", "started_at"}
+    assert record["format_version"] == "1" and record["robot"] == "irb2000" and record["trajectory"] == "irb2000_1"
+    assert record["joint_names"].split(",") == NAMES
+    recording = read_recording(path)
+    assert recording.complete and recording.ik_parameters()["lambda_max"] == 0.09
+    stored = recording.robot()
+    np.testing.assert_allclose(stored.forward(np.array(Q)), robot.forward(np.array(Q)), atol=1e-12)
+
+
+def _twist_stream(ros: Ros, seconds: float, rate: float = 200.0) -> tuple[list[float], object]:
+    """Warm up until ik_node (another process) demonstrably receives both topics, then stream numbered twists."""
+    probe = ros.node("probe")
+    # Deep queues on both sides: this VM stalls processes for up to ~50 ms, and a reliable keep-last-10
+    # history then drops messages in transit, which is not what these tests are about.
+    twist_pub = probe.create_publisher(Twist, "twist_cmd", DEPTH)
+    state_pub = probe.create_publisher(JointState, "joint_states", DEPTH)
+    codes: list[int] = []
+    probe.create_subscription(Float64MultiArray, "ik_node/status", lambda m: codes.append(int(m.data[0])), 10)
+
+    def receiving() -> bool:
+        twist_pub.publish(twist_message([0, WARMUP, 0, 0, 0, 0]))
+        state_pub.publish(JointState(name=NAMES, position=Q))
+        ros.spin_for(0.01)
+        return bool(codes) and codes[-1] not in (StatusCode.NO_JOINT_STATE, StatusCode.STALE_COMMAND)
+
+    assert ros.spin_until(receiving, 30.0), f"ik_node never answered; status codes {codes[-5:]}"
+    times = []
+    next_at = time.monotonic()
+    for k in range(int(seconds * rate)):
+        twist_pub.publish(twist_message([1e-4 * k, 0, 0, 0, 0, 0]))  # the sequence number rides in v_x
+        state_pub.publish(JointState(name=NAMES, position=Q))
+        times.append(time.monotonic())
+        next_at += 1.0 / rate
+        ros.spin_for(max(0.0, next_at - time.monotonic()))
+    return times, probe
+
+
+def _streamed(messages: list) -> list[int]:
+    return [round(m.linear.x * 1e4) for m in messages if m.linear.y != WARMUP]
+
+
+def _start_recording_node(ros: Ros, tmp_path, name: str):
+    parameters = {
+        "recording.folder": str(tmp_path),
+        "recording.file": name,
+        "rate_hz": 200.0,
+        "recording.flush_period": 0.5,
+        "qos_depth": DEPTH,
+    }
+    return start_node("ik_node", parameters, ros.domain_id, ros.namespace)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_sigint_and_sigterm_finish_the_file(ros, tmp_path, sig):
+    process = _start_recording_node(ros, tmp_path, "clean.mcap")
+    times, _ = _twist_stream(ros, 1.0)
+    ros.spin_for(0.1)
+    code, output = stop_node(process, sig)
+    assert code == 0, output
+    assert "recording finished" in output
+    with open(tmp_path / "clean.mcap", "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None  # footer and summary written
+    recording = read_recording(tmp_path / "clean.mcap")
+    assert recording.complete
+    assert _streamed(recording.messages[f"{ros.namespace}/twist_cmd"]) == list(range(len(times)))
+
+
+def test_sigkilled_run_is_readable_up_to_its_last_second(ros, tmp_path):
+    process = _start_recording_node(ros, tmp_path, "killed.mcap")
+    times, _ = _twist_stream(ros, 2.5)
+    killed_at, killed_wall = time.monotonic(), time.time()
+    process.kill()
+    process.wait(timeout=10)
+    recording = read_recording(tmp_path / "killed.mcap")
+    assert not recording.complete
+    topic = f"{ros.namespace}/twist_cmd"
+    kept = set(_streamed(recording.messages[topic]))
+    must_have = {k for k, t in enumerate(times) if t < killed_at - 1.0}
+    assert len(must_have) > 250
+    assert must_have <= kept, f"lost {sorted(must_have - kept)[:10]}..."
+    assert recording.metadata["robot"] == "irb2000"
+    commands = np.array(recording.log_times[f"{ros.namespace}/joint_velocity_cmd"]) * 1e-9
+    assert len(commands) > 200 and commands[-1] >= killed_wall - 1.0  # the node's own output: at most 1 s lost
+    assert np.diff(commands).max() < 0.2  # and no hole before that
+    # the plain mcap way on a torn file (docs/recording.md): non-seeking reader, file order
+    with open(tmp_path / "killed.mcap", "rb") as stream:
+        seen = 0
+        try:
+            for _schema, channel, _message in NonSeekingReader(stream, validate_crcs=False).iter_messages(log_time_order=False):
+                seen += channel.topic == topic
+        except Exception:  # noqa: BLE001 - the torn end
+            pass
+    assert seen == len(recording.messages[topic])
