@@ -194,7 +194,8 @@ def _run_one(args: argparse.Namespace, settings: TuneSettings) -> int:
     path = args.out or Path("config") / f"{robot.name}.yaml"
     if not args.dry_run:
         check_writable(path)
-    bar = None if args.quiet else ProgressBar("obj", float(resolved.max_joint_velocity or 0.0))
+    measure = {"integral": "∫‖ė_x‖", "mean": "mean ‖ė_x‖", "max": "max ‖ė_x‖"}[resolved.reduce]
+    bar = None if args.quiet else ProgressBar(measure, float(resolved.max_joint_velocity or 0.0))
     try:
         result = tune(robot, settings=settings, progress=bar)
     finally:

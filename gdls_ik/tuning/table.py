@@ -43,6 +43,8 @@ def table_entry(result: TuneResult) -> dict[str, Any]:
     else:
         entry["trajectories"] = list(settings.trajectories or ())
     entry.update(seed=settings.seed, date=result.date, generations_run=result.generations, evaluations=result.evaluations)
+    if result.warnings:
+        entry["warnings"] = list(result.warnings)
     return entry
 
 

@@ -150,6 +150,11 @@ def tune(
                 f"above the σ range, at σ in ({outside_range[0]:g}, {outside_range[1]:.3g}], these parameters reach ‖q̇*‖ = "
                 f"{outside_peak:.3g} rad/s > Δ = {delta:g}: widen --sigma-range (docs/tuning.md)"
             )
+    if outcome.objective <= 1e-9 * problem.bound and outcome.peak_joint_velocity <= delta:
+        warnings.append(
+            "the objective is ~0: these candidates damp nothing and still meet Δ, so every such parameter set is "
+            "optimal and these values are one of them (no damping is needed here)"
+        )
     if outcome.peak_joint_velocity > delta:
         warnings.append(f"no candidate met ‖q̇*‖ ≤ Δ = {delta:g} rad/s; the best reaches {outcome.peak_joint_velocity:.4g}")
     if chosen.method == "cdls":
