@@ -1,71 +1,26 @@
-"""Recordings for the review tests, written exactly as docs/recording.md specifies.
+"""Recordings for the review tests, written with the real recorder (``gdls_ik.ros.recorder.McapRecorder``).
 
-Real MCAP files (``mcap.writer.Writer``, profile ``ros2``, ``ros2msg`` schemas with rosbag2's concatenated
-definitions, CDR bytes from ``rclpy.serialization.serialize_message``) whose content comes from a real
-offline rollout, so the review's recomputed numbers can be checked against the rollout's own.
+The content comes from a real offline rollout, serialized with ``rclpy.serialization.serialize_message``
+and timed as docs/recording.md specifies (ik_node's two outputs of a cycle share the cycle's instant), so the
+review's recomputed numbers can be checked against the rollout's own.
 """
 
 from __future__ import annotations
 
-import os
-import re
-import sys
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 import yaml
-from mcap.writer import CompressionType, Writer
 
 from gdls_ik.robot import Robot
 from gdls_ik.rollout import Rollout
+from gdls_ik.ros.recorder import McapRecorder
 from gdls_ik.status import STATUS_LABEL, StatusCode, pack_status
-
-SHARE = Path(os.environ.get("AMENT_PREFIX_PATH", sys.prefix).split(os.pathsep)[0]) / "share"
-PRIMITIVES = frozenset(
-    [
-        "bool",
-        "byte",
-        "char",
-        "float32",
-        "float64",
-        "int8",
-        "uint8",
-        "int16",
-        "uint16",
-        "int32",
-        "uint32",
-        "int64",
-        "uint64",
-        "string",
-    ]
-)
-
-
-def schema_text(name: str) -> str:
-    """rosbag2's concatenated definition: the type's .msg, then each nested type once, depth-first."""
-    seen: set[str] = set()
-
-    def expand(package: str, short: str) -> str:
-        text = (SHARE / package / "msg" / f"{short}.msg").read_text()
-        out = text
-        for line in text.splitlines():
-            match = re.match(r"\s*([A-Za-z0-9_/]+)(\[[^\]]*\])?\s+\w", line)
-            if not match or line.strip().startswith("#") or match.group(1) in PRIMITIVES:
-                continue
-            dep = match.group(1) if "/" in match.group(1) else f"{package}/{match.group(1)}"
-            if dep not in seen:
-                seen.add(dep)
-                pkg, typ = dep.split("/")
-                out += "\n" + "=" * 80 + f"\nMSG: {dep}\n" + expand(pkg, typ)
-        return out
-
-    package, _, short = name.split("/")
-    return expand(package, short)
 
 
 class ContractWriter:
-    """A recording per docs/recording.md; ``add`` serializes an rclpy message and writes it."""
+    """A recording of the contract's topics through :class:`McapRecorder`; ``add`` serializes and writes."""
 
     TOPICS: ClassVar[dict[str, str]] = {
         "/twist_cmd": "geometry_msgs/msg/Twist",
@@ -74,36 +29,28 @@ class ContractWriter:
         "/ik_node/status": "std_msgs/msg/Float64MultiArray",
         "/ee_pose": "geometry_msgs/msg/PoseStamped",
         "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+        "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
     }
 
     def __init__(self, path: Path, chunk_size: int = 64 * 1024, stamped: bool = False) -> None:
-        self.file = path.open("wb")
-        self.writer = Writer(self.file, chunk_size=chunk_size, compression=CompressionType.LZ4)
-        self.writer.start(profile="ros2", library="gdls_ik test")
-        schemas: dict[str, int] = {}
-        self.channels: dict[str, int] = {}
+        self.recorder = McapRecorder(path, chunk_size=chunk_size)
         topics = dict(self.TOPICS, **({"/twist_cmd": "geometry_msgs/msg/TwistStamped"} if stamped else {}))
-        topics["/parameter_events"] = "rcl_interfaces/msg/ParameterEvent"
-        for topic, name in topics.items():
-            if name not in schemas:
-                schemas[name] = self.writer.register_schema(name, "ros2msg", schema_text(name).encode())
-            self.channels[topic] = self.writer.register_channel(topic, "cdr", schemas[name])
+        self.channels = {topic: self.recorder.add_channel(topic, name) for topic, name in topics.items()}
 
     def metadata(self, values: dict[str, str]) -> None:
-        self.writer.add_metadata("gdls_ik", values)
+        self.recorder.add_metadata(values)
 
-    def add(self, topic: str, message: Any, log_time: int, publish_time: int | None = None) -> None:
+    def add(self, topic: str, message: Any, log_time: int) -> None:
         from rclpy.serialization import serialize_message
 
-        self.writer.add_message(self.channels[topic], log_time, serialize_message(message), publish_time or log_time)
+        self.recorder.write(self.channels[topic], serialize_message(message), log_time)
 
     def flush(self) -> None:
-        self.writer.flush()
-        self.file.flush()
+        self.recorder.flush()
 
     def close(self) -> None:
-        self.writer.finish()
-        self.file.close()
+        self.recorder.close()
+        assert self.recorder.error is None, self.recorder.error
 
 
 def recording_metadata(robot: Robot, parameters: dict[str, Any], trajectory: str) -> dict[str, str]:
@@ -169,11 +116,11 @@ def write_rollout(
         state.header.stamp.sec, state.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         state.name = list(robot.joint_names)
         state.position = [float(v) for v in result.q[k, row]]
-        writer.add("/joint_states", state, log, stamp)  # before the twist in file order
+        writer.add("/joint_states", state, log)  # before the twist in file order
         pose = PoseStamped()
         pose.header.stamp = state.header.stamp
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in poses[k, :3, 3])
-        writer.add("/ee_pose", pose, log + 1000, stamp)
+        writer.add("/ee_pose", pose, log + 1000)
         if not stale:
             v = result.twist[k, row]
             if tool_frame:  # [v; ω]_tool = Rᵀ [v; ω]_base
@@ -201,7 +148,7 @@ def write_rollout(
         sigma = result.sigma[min(k, steps - 1), row]
         command = Float64MultiArray()
         command.data = [float(x) for x in qdot]
-        writer.add("/joint_velocity_cmd", command, log + 3000)
+        writer.add("/joint_velocity_cmd", command, log + 3000)  # the cycle's instant, shared
         damping = result.damping[min(k, steps - 1), row]
         if stale:
             code = StatusCode.STALE_COMMAND
@@ -214,7 +161,7 @@ def write_rollout(
         error = 0.0 if stale else float(np.linalg.norm(result.cartesian_error[k, row]))
         status.data = pack_status(code, sigma, damping, error, float(np.linalg.norm(qdot)), 1.0)
         if record_status:
-            writer.add("/ik_node/status", status, log + 4000)
+            writer.add("/ik_node/status", status, log + 3000)
         if k % 50 == 0:
             diagnostics = DiagnosticArray()
             diagnostics.status = [DiagnosticStatus(name="ik_node", message="ok")]

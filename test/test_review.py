@@ -14,7 +14,7 @@ import pytest
 
 pytest.importorskip("rclpy")  # the contract writer serializes with rclpy; the review itself does not need it
 
-from recording_helpers import ContractWriter, schema_text, write_rollout
+from recording_helpers import ContractWriter, write_rollout
 
 from gdls_ik import Resolver, load_robot
 from gdls_ik.review import RecordingError, compare_recordings, read_recording, review_recording
@@ -81,7 +81,7 @@ def test_review_recomputes_the_rollouts_numbers(tmp_path, irb):
     assert got.time_above_limit == pytest.approx(expected.time_above_limit, abs=1e-6)
     assert analysis.status_time["STALE_COMMAND"] == pytest.approx(0.5, abs=1e-6)
     assert analysis.status_time["DAMPING"] == pytest.approx(expected.time_damped, abs=0.011)
-    assert analysis.stale_events == [(pytest.approx(5.0, abs=1e-5), pytest.approx(0.5, abs=1e-6))]  # status 4 µs after
+    assert analysis.stale_events == [(pytest.approx(5.0, abs=1e-5), pytest.approx(0.5, abs=1e-6))]  # status 3 µs after
     assert analysis.command_gaps == []  # the twists stop at the end, they do not pause
     text = review.summary
     for needle in ("complete", "/ik_node/status", "peak ‖q̇‖", "69.76 mm", "STALE_COMMAND episode", "against the reference"):
@@ -172,11 +172,13 @@ def test_foreign_and_corrupt_files_are_refused_with_a_reason(tmp_path, capsys):
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
+    from gdls_ik.ros.msg_definitions import message_definition
+
     foreign = tmp_path / "chatter.mcap"
     with foreign.open("wb") as stream:
         writer = Writer(stream)
         writer.start(profile="ros2", library="someone else")
-        schema = writer.register_schema("std_msgs/msg/String", "ros2msg", schema_text("std_msgs/msg/String").encode())
+        schema = writer.register_schema("std_msgs/msg/String", "ros2msg", message_definition("std_msgs/msg/String").encode())
         channel = writer.register_channel("/chatter", "cdr", schema)
         writer.add_message(channel, 1, serialize_message(String(data="hi")), 1)
         writer.finish()
@@ -192,15 +194,21 @@ def test_foreign_and_corrupt_files_are_refused_with_a_reason(tmp_path, capsys):
 
 
 def test_a_damaged_middle_keeps_what_precedes_it(tmp_path, irb):
+    from mcap.reader import make_reader
+
     path = record(tmp_path / "whole.mcap", irb)
     data = bytearray(path.read_bytes())
-    cut = len(data) // 2
-    data[cut : cut + 64] = os.urandom(64)
+    with path.open("rb") as stream:
+        chunks = sorted(make_reader(stream).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    middle = chunks[len(chunks) // 2].chunk_start_offset
+    data[middle + 1 : middle + 9] = b"\xff" * 8  # the chunk record's length: now absurd
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(bytes(data))
     recording = read_recording(damaged)
-    assert recording.truncated and recording.problems
+    assert recording.truncated and "partial or damaged record" in recording.problems[0]
     assert 0 < recording.topics["/joint_states"].count < 500
+    review = review_recording(damaged, draw_figures=False)
+    assert "TRUNCATED" in review.summary and review.analyses[0].metrics is not None
 
 
 def test_tool_frame_twists_without_status_are_recomputed_from_the_model(tmp_path, irb):
