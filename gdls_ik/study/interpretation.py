@@ -79,16 +79,20 @@ def variants(trajectory: Trajectory) -> list[tuple[str, Trajectory]]:
 def sensitivity_table(trajectory: Trajectory, parameter_set: ParameterSet) -> str:
     """Markdown: per variant, σ_min reached and each claim method's max position error, ∫‖ė_x‖dt, peak ‖q̇‖."""
     robot = load_robot(trajectory.robot)
-    head = "| reading | min σ_min | " + " | ".join(f"{m} mm / ∫ė / peak q̇" for m in CLAIM_METHODS) + " | lowest max error |"
+    head = (
+        "| reading | min σ_min (gdls) | " + " | ".join(f"{m} mm / ∫ė / peak q̇" for m in CLAIM_METHODS) + " | lowest max error |"
+    )
     lines = [head, "|---|---:|" + "---:|" * len(CLAIM_METHODS) + "---|"]
     for label, variant in variants(trajectory):
         case = run_trajectory(variant, [parameter_set], robot).cases[0]
         metrics = {m: case.metrics[m] for m in CLAIM_METHODS if m in case.metrics}
-        sigma_min = float(case.traces["pinv"].sigma[:, -1].min()) if "pinv" in case.traces else float("nan")
+        sigma_min = float(case.traces["gdls"].sigma[:, -1].min()) if "gdls" in case.traces else float("nan")
         cells = [
             f"{m.max_position_error_mm:.1f} / {m.integral_cartesian_error:.3f} / {m.peak_qdot_norm:.2f}" for m in metrics.values()
         ]
-        best = min(metrics, key=lambda k: metrics[k].max_position_error_mm)
+        lowest = min(m.max_position_error_mm for m in metrics.values())
+        # ties within 0.05 mm or 1 % are listed together: the table's precision, not a ranking
+        best = " = ".join(k for k, m in metrics.items() if m.max_position_error_mm <= max(lowest * 1.01, lowest + 0.05))
         lines.append(f"| {label} | {sigma_min:.3g} | " + " | ".join(cells) + f" | {best} |")
     return "\n".join(lines)
 
@@ -102,9 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.trajectory or builtin_trajectories():
         trajectory = load_trajectory(name)
         parts.append(
-            f"### {trajectory.name} (paper parameters; min σ_min is pinv's)\n\n"
-            + sensitivity_table(trajectory, paper_set(trajectory.robot))
-            + "\n"
+            f"### {trajectory.name} (paper parameters)\n\n" + sensitivity_table(trajectory, paper_set(trajectory.robot)) + "\n"
         )
     text = "\n".join(parts)
     print(text)
