@@ -1,10 +1,12 @@
 # Parameters of the gdls_ik nodes, one section per node (ROS 2 params-file format):
 #   ik_node --ros-args --params-file config/ik_node.yaml --params-file config/irb2000.yaml
 # A later --params-file (the tuner's config/<robot>.yaml) and -p name:=value after it override these.
+# "/**/ik_node" matches a node named ik_node in any namespace; the tuner's files say "ik_node", which
+# matches only the root namespace (use "/**/ik_node" or "/<ns>/ik_node" there to tune a namespaced node).
 # Units: s, m, rad. Entries marked [runtime] may change while the node runs (`ros2 param set`); a value
 # outside its domain is rejected with the reason and the node keeps the old one. The others are read at start.
 # docs/nodes.md describes topics, status codes and the safety behaviour.
-ik_node:
+/**/ik_node:
   ros__parameters:
     # Robot model: a built-in name (irb2000, amtec, ur5e, panda, iiwa14) or a robot YAML/URDF path,
     # or URDF text in robot_description with base_link/tip_link (then robot is ignored).
@@ -45,7 +47,7 @@ ik_node:
       chunk_size: 65536       # bytes before compression
       compression: zstd       # zstd, lz4 or none
 
-sim_arm:
+/**/sim_arm:
   ros__parameters:
     robot: irb2000
     robot_description: ""
@@ -57,7 +59,7 @@ sim_arm:
     executor: events
     # initial_positions: [0.0, 0.2618, -1.5708, 0.0, 0.15, 0.0]   # default: the model's home
 
-twist_player:
+/**/twist_player:
   ros__parameters:
     trajectory: irb2000_1     # paper trajectory (closed loop from ee_pose) ...
     profile_file: ""          # ... or a CSV/YAML table t,vx,vy,vz,wx,wy,wz (open loop)

@@ -69,6 +69,11 @@ class IkController:
         self.tool_frame = tool_frame
         self.counters = Counters()
         self._q: Array | None = None
+        self._in_margin = False
+        self._kinematics_of: Array | None = None
+        self._operator: Array | None = None  # M with q̇ = M·Ẋ at the current state (linear methods)
+        self._solves_on_state = 0
+        self._kinematics: tuple[Array, Array] = (np.eye(4), np.zeros((6, robot.dof)))
         self._q_time = -math.inf
         self._q_rejected = False
         self._twist: TwistCommand | None = None
@@ -98,6 +103,11 @@ class IkController:
         self._period = 1.0 / config.rate_hz
         uses_lambda_max = "lambda_max" in resolver.method.parameters
         self._damped_above = 1e-3 * config.lambda_max if uses_lambda_max else 0.0
+        self._in_margin = self._q is not None and self.limits.in_margin(self._q)
+        # For every method but sdls, λ_i depends on σ_i only, so q̇ is linear in Ẋ at a fixed J (eq. 7).
+        self._linear = resolver.method.damping is not None
+        self._operator = None
+        self._solves_on_state = 0
 
     # -- inputs -------------------------------------------------------------------------------------------
     def set_twist(self, values: Sequence[float], frame_id: str, now: float) -> None:
@@ -129,6 +139,7 @@ class IkController:
         self._q = q
         self._q_time = now
         self._q_rejected = False
+        self._in_margin = self.limits.in_margin(q)  # once per state, not per cycle
 
     def reject_joint_state(self) -> None:
         self.counters.rejected_joint_states += 1
@@ -163,7 +174,7 @@ class IkController:
             except InvalidInputError:  # e.g. the eigen-solver did not converge: stop rather than guess
                 code = StatusCode.INVALID_INPUT
         qdot = self.limits.limit_acceleration(self._previous, target, dt)
-        if q is not None:
+        if self._in_margin:
             moving_in = self.limits.blocked(q, qdot)
             if moving_in.any():  # still decelerating into a margin: position safety beats the ramp
                 qdot = np.where(moving_in, 0.0, qdot)
@@ -178,15 +189,30 @@ class IkController:
         return Cycle(qdot, code, pack_status(code, self._sigma, self._damping, error_norm, speed, scale))
 
     def _solve(self, q: Array, twist: TwistCommand) -> tuple[Array, StatusCode, float, float]:
-        pose, jac = self.robot.forward_and_jacobian(q)
+        if q is not self._kinematics_of:  # twists often come faster than joint states: FK once per state
+            self._kinematics = self.robot.forward_and_jacobian(q)
+            self._kinematics_of = q
+            self._operator = None
+            self._solves_on_state = 0
+        self._solves_on_state += 1
+        pose, jac = self._kinematics
         xdot = twist.in_base(pose[:3, :3])
-        solution = self.resolver.solve(jac, xdot)
-        self._sigma = solution.sigma
-        self._damping = solution.damping
-        qdot = solution.qdot
-        code = StatusCode.DAMPING if float(solution.damping.max()) > self._damped_above else StatusCode.OK
-        blocked = self.limits.blocked(q, qdot)
-        if blocked.any():
+        if self._operator is not None:
+            qdot = self._operator @ xdot
+            error = xdot - jac @ qdot
+        else:
+            solution = self.resolver.solve(jac, xdot)
+            self._sigma = solution.sigma
+            self._damping = solution.damping
+            qdot, error = solution.qdot, solution.cartesian_error
+            # The third twist on one state: twists come faster than states, so keep q̇ = M·Ẋ for the next ones
+            # (M costs a batch of six solves: not worth it when states come as fast as twists).
+            if self._solves_on_state == 3 and self._linear:
+                columns = self.resolver.solve(np.broadcast_to(jac, (6, *jac.shape)), np.eye(6)).qdot
+                self._operator = np.ascontiguousarray(columns.T)
+        code = StatusCode.DAMPING if float(self._damping.max()) > self._damped_above else StatusCode.OK
+        blocked = self.limits.blocked(q, qdot) if self._in_margin else None
+        if blocked is not None and blocked.any():
             code = StatusCode.JOINT_LIMIT
             # Take the blocked joints out and let the others carry the motion; repeat while new joints block.
             for _ in range(self.robot.dof):
@@ -198,8 +224,6 @@ class IkController:
                     break
                 blocked |= more
             error = xdot - jac @ qdot
-        else:
-            error = solution.cartesian_error
         error_norm = math.sqrt(error @ error)
         scale = self.limits.speed_scale(qdot)
         if scale < 1.0:

@@ -55,12 +55,18 @@ class JointLimits:
         worst = max(float(np.max(np.abs(qdot) * self._inverse_velocity)), math.sqrt(qdot @ qdot) / self.max_joint_velocity)
         return 1.0 / worst if worst > 1.0 else 1.0
 
+    def in_margin(self, q: Array) -> bool:
+        """Whether any joint is within its margin of a limit (only then can ``blocked`` be non-empty)."""
+        return bool(((q <= self._low_edge) | (q >= self._high_edge)).any())
+
     def blocked(self, q: Array, qdot: Array) -> Mask:
         """Joints inside a position margin whose q̇ points further into it."""
         return ((q <= self._low_edge) & (qdot < 0.0)) | ((q >= self._high_edge) & (qdot > 0.0))
 
     def limit_acceleration(self, previous: Array, target: Array, dt: float) -> Array:
         """The command closest to ``target`` on the line from ``previous`` with every |Δq̇_i| ≤ a_max·dt."""
+        if self.max_acceleration == math.inf:
+            return target
         step = target - previous
         largest = float(np.max(np.abs(step)))
         allowed = self.max_acceleration * dt

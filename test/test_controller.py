@@ -271,3 +271,27 @@ def test_random_garbage_never_gives_a_non_finite_output(irb, rng):
         assert np.all(np.abs(cycle.qdot) <= irb.velocity_limit + 1e-12)
         assert np.linalg.norm(cycle.qdot) <= controller.config.max_joint_velocity + 1e-12
     assert controller.counters.non_finite_outputs == 0
+
+
+@pytest.mark.parametrize("method", ["gdls", "dls", "cdls", "pinv", "sdls"])
+def test_many_twists_on_one_joint_state_give_the_resolver_solution(irb, rng, method):
+    """Twists faster than joint states: the controller reuses q̇ = M·Ẋ (linear methods); still the resolver's answer."""
+    controller = make(irb, method=method, max_joint_acceleration=math.inf, max_joint_velocity=math.inf)
+    controller.set_joint_state(list(irb.joint_names), list(GENERIC), 0.0)
+    resolver = controller.resolver
+    for k in range(12):
+        twist = rng.normal(scale=0.05, size=6)
+        controller.set_twist(list(twist), "", 0.001 * k)
+        cycle = controller.step(0.001 * k)
+        expected = resolver.solve(irb.jacobian(GENERIC), twist)
+        np.testing.assert_allclose(cycle.qdot, expected.qdot, rtol=1e-12, atol=1e-13)
+        status = unpack_status(cycle.status)
+        assert status["cartesian_error_norm"] == pytest.approx(np.linalg.norm(expected.cartesian_error), rel=1e-9, abs=1e-14)
+        np.testing.assert_allclose(status["lambda"], expected.damping, atol=1e-15)
+    assert (controller._operator is not None) == (method != "sdls")
+    # new parameters take effect at once, also on the same joint state
+    controller.configure(controller.config.updated(method="dls", lambda_max=0.3))
+    twist = np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.1])
+    controller.set_twist(list(twist), "", 0.02)
+    expected = Resolver("dls", lambda_max=0.3).solve(irb.jacobian(GENERIC), twist).qdot
+    np.testing.assert_allclose(controller.step(0.02).qdot, expected, rtol=1e-12, atol=1e-13)

@@ -74,9 +74,9 @@ def test_cross_process_output_equals_the_core_solution_and_stale_stops(ros, tmp_
             peer.state.publish(JointState(name=list(reversed(NAMES)), position=GENERIC[::-1].tolist()))
             peer.twist.publish(twist_message(twist))
             ros.spin_for(0.01)
-            return bool(peer.commands) and np.array_equal(peer.commands[-1][1], expected)
+            return bool(peer.commands) and np.allclose(peer.commands[-1][1], expected, rtol=0, atol=1e-12)
 
-        assert ros.spin_until(converged, 30.0), f"last command {peer.commands[-1:]} vs {expected}"  # bit for bit
+        assert ros.spin_until(converged, 30.0), f"last command {peer.commands[-1:]} vs {expected}"
         trials = 20
         for _ in range(trials):
             peer.commands.clear()

@@ -160,15 +160,19 @@ def run_demo(
 
 
 def _tuned_method(files: list[Path]) -> str | None:
+    """The method a tuned params file sets for ik_node (its key may be ``ik_node``, ``/ik_node`` or ``/**/ik_node``)."""
     import yaml
 
     for path in reversed(files):
         try:
-            section = (yaml.safe_load(path.read_text()) or {}).get("ik_node", {}).get("ros__parameters", {})
-        except (OSError, yaml.YAMLError, AttributeError):
+            data = yaml.safe_load(path.read_text()) or {}
+        except (OSError, yaml.YAMLError):
             continue
-        if "method" in section:
-            return str(section["method"])
+        for key in ("ik_node", "/ik_node", "/**/ik_node"):
+            section = data.get(key) if isinstance(data, dict) else None
+            parameters = section.get("ros__parameters") if isinstance(section, dict) else None
+            if isinstance(parameters, dict) and "method" in parameters:
+                return str(parameters["method"])
     return None
 
 

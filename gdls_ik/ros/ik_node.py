@@ -33,7 +33,8 @@ from gdls_ik.controller import IkController
 from gdls_ik.exceptions import GdlsIkError, InvalidInputError, RobotModelError
 from gdls_ik.ik_config import IkConfig
 from gdls_ik.robot import Robot, load_robot
-from gdls_ik.ros.conversions import float64_array, stamp, twist_values
+from gdls_ik.ros.cdr import Float64ArrayEncoder, JointStateDecoder, decode_twist
+from gdls_ik.ros.conversions import stamp, twist_values
 from gdls_ik.ros.msg_definitions import type_name
 from gdls_ik.ros.recorder import FORMAT_VERSION, McapRecorder, recording_file_name, started_at
 from gdls_ik.ros.runtime import EXECUTORS, Param, declare, main_for
@@ -101,8 +102,10 @@ class IkNode(Node):
         self._cmd_pub = self.create_publisher(Float64MultiArray, "joint_velocity_cmd", 10)
         self._status_pub = self.create_publisher(Float64MultiArray, "~/status", 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._cmd = Float64MultiArray()
-        self._status = float64_array([0.0] * len(STATUS_FIELDS), STATUS_LABEL)
+        # Outputs are serialized by hand (gdls_ik.ros.cdr: the bytes rclpy would produce, ~15x cheaper).
+        self._cmd_encoder = Float64ArrayEncoder(self.robot.dof)
+        self._state_decoder = JointStateDecoder()
+        self._status_encoder = Float64ArrayEncoder(len(STATUS_FIELDS), STATUS_LABEL)
         depth = self._depth = int(values["qos_depth"])
         self._twist_sub = self.create_subscription(self._twist_type, "twist_cmd", self._on_twist, depth, raw=True)
         self._state_sub = self.create_subscription(JointState, "joint_states", self._on_joint_state, depth, raw=True)
@@ -178,22 +181,26 @@ class IkNode(Node):
         now, wall = time.monotonic(), time.time_ns()
         self.messages_received += 1
         try:
-            if self.recorder is not None:
-                self.recorder.write(self._channels["twist_cmd"], data, wall)
             try:
-                message = deserialize_message(data, self._twist_type)
-                if self._stamped:
-                    self.controller.set_twist(twist_values(message.twist), message.header.frame_id, now)
+                values = None if self._stamped else decode_twist(data)
+                if values is not None:
+                    self.controller.set_twist(values, "", now)
                 else:
-                    self.controller.set_twist(twist_values(message), "", now)
+                    message = deserialize_message(data, self._twist_type)
+                    if self._stamped:
+                        self.controller.set_twist(twist_values(message.twist), message.header.frame_id, now)
+                    else:
+                        self.controller.set_twist(twist_values(message), "", now)
             except InvalidInputError as error:
                 self.get_logger().warning(f"rejected twist: {error}", throttle_duration_sec=_WARN_EVERY)
             except Exception as error:  # noqa: BLE001 - undecodable bytes
                 self.controller.reject_twist()
                 self.get_logger().warning(f"rejected twist: cannot decode it: {error}", throttle_duration_sec=_WARN_EVERY)
             if self._on_twist_trigger:
-                self._twist_cycled = True
+                self._twist_cycled = True  # the next tick is skipped: the timer only fills in between twists
                 self._cycle(now, wall)
+            if self.recorder is not None:  # after the cycle: recording stays out of the latency
+                self.recorder.write(self._channels["twist_cmd"], data, wall)
         except Exception as error:  # noqa: BLE001
             self._internal_error(error)
 
@@ -204,8 +211,11 @@ class IkNode(Node):
             if self.recorder is not None:
                 self.recorder.write(self._channels["joint_states"], data, wall)
             try:
-                message = deserialize_message(data, JointState)
-                self.controller.set_joint_state(message.name, message.position, now)
+                decoded = self._state_decoder.decode(data)
+                if decoded is None:  # not the plain layout: let rclpy decode it (or refuse it)
+                    message = deserialize_message(data, JointState)
+                    decoded = message.name, message.position
+                self.controller.set_joint_state(decoded[0], decoded[1], now)
             except InvalidInputError as error:
                 self.get_logger().warning(f"rejected joint state: {error}", throttle_duration_sec=_WARN_EVERY)
             except Exception as error:  # noqa: BLE001 - undecodable bytes
@@ -222,8 +232,9 @@ class IkNode(Node):
         return record
 
     def _on_timer(self) -> None:
+        # Not Timer.reset() on each twist: with this rclpy's EventsExecutor that made the timer fire at ~12 kHz.
         try:
-            if self._twist_cycled:  # trigger=twist: a twist ran the cycle since the last tick
+            if self._twist_cycled:
                 self._twist_cycled = False
                 return
             self._cycle(time.monotonic(), time.time_ns())
@@ -234,11 +245,9 @@ class IkNode(Node):
         """One cycle at monotonic time ``now``; its outputs are recorded at ``wall`` (ns), the instant the
         inputs were sampled, so the recording shows what the node knew when it decided."""
         cycle = self.controller.step(now)
-        self._cmd.data = cycle.qdot.tolist()
-        self._status.data = cycle.status
-        command = serialize_message(self._cmd)
-        status = serialize_message(self._status)
-        self._cmd_pub.publish(command)
+        command = self._cmd_encoder.encode(cycle.qdot)
+        self._cmd_pub.publish(command)  # first: the command is what the latency is about
+        status = self._status_encoder.encode(cycle.status)
         self._status_pub.publish(status)
         if self.recorder is not None:
             self.recorder.write(self._channels["joint_velocity_cmd"], command, wall)

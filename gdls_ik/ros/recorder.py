@@ -88,8 +88,12 @@ class McapRecorder:
         if log_time is None:
             log_time = time.time_ns()
         publish_time = header_stamp_ns(data) if self._stamped[channel] else 0
-        self.counts[channel] += 1
-        self._guard(self._writer.add_message, channel, log_time, data, publish_time or log_time, self.counts[channel])
+        count = self.counts[channel] = self.counts[channel] + 1
+        try:  # inline rather than through _guard: this runs for every message
+            self._writer.add_message(channel, log_time, data, publish_time or log_time, count)
+        except (OSError, ValueError) as error:
+            self.error = f"recording to {self.path} failed: {error}"
+            self.closed = True
 
     def flush(self) -> None:
         """Close the current chunk and hand everything to the OS (not fsync: a SIGKILL keeps the page cache)."""

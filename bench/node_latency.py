@@ -1,0 +1,266 @@
+"""ik_node at 1 kHz against a bare relay node in the same run: twist→command latency, missed cycles, CPU.
+
+    .venv/bin/python bench/node_latency.py [--seconds 10] [--rate 1000]
+
+Three processes per configuration on a private ROS domain (localhost only): this driver publishes each twist
+at ``--rate`` to ik_node (``twist_cmd``, plus a fixed JointState at 100 Hz or 1 kHz) and to a bare relay (``relay_in``;
+an rclpy node that republishes each twist as a Float64MultiArray), alternating which of the two gets it
+first, so both see the same stream under the same load. Each twist
+carries a sequence number in v_x; the driver decodes it from each output (the relay copies it, ik_node's q̇
+is linear in Ẋ at a fixed J when nothing limits it), so a latency is "this twist published → the first
+output that reflects it received". Missed = twists (trigger=twist) or timer periods (trigger=timer) with no
+output. CPU = user+system time of the node's process over the measured window, in % of one core.
+Goals (issue 4): ik_node sustains 1 kHz, adds ≤ 150 µs p50 over the relay, ≤ 35 % of a core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+Q = [0.3, 0.4, -1.2, 0.5, 0.9, -0.4]
+NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
+UNIT = 1e-4  # v_x = UNIT · (1 + seq mod MODULUS) m/s
+MODULUS = 1000
+
+
+def relay_main() -> int:
+    """The bare relay: Twist in, Float64MultiArray out, nothing else (same executor as ik_node's default)."""
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Float64MultiArray
+
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = Node("relay")
+    publisher = node.create_publisher(Float64MultiArray, "relay_out", 10)
+    out = Float64MultiArray()
+
+    def forward(message: Twist) -> None:
+        out.data = [message.linear.x, message.linear.y, message.linear.z, message.angular.x, message.angular.y, message.angular.z]
+        publisher.publish(out)
+
+    node.create_subscription(Twist, "relay_in", forward, 10)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    while not stop:
+        executor.spin_once(timeout_sec=0.1)
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+@dataclass
+class Stream:
+    """What came back from one node."""
+
+    received: list[tuple[float, int]] = field(default_factory=list)  # (receive time, residue)
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def run_config(
+    trigger: str, executor: str, recording: bool, state_rate: float, seconds: float, rate: float, domain: int
+) -> dict[str, dict[str, float]]:
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from gdls_ik import Resolver, load_robot
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    folder = tempfile.mkdtemp(prefix="gdls_bench_")
+    ik_args = {
+        "rate_hz": rate,
+        "trigger": trigger,
+        "executor": executor,
+        "max_joint_acceleration": ".inf",  # keeps q̇ linear in Ẋ so the sequence number can be decoded
+        "command_timeout": 0.5,
+        "joint_state_timeout": 0.5,
+        "recording.enabled": "true" if recording else "false",
+        "recording.folder": folder,
+    }
+    ik_command = [
+        sys.executable,
+        "-m",
+        "gdls_ik.ros.ik_node",
+        "--ros-args",
+        *[a for k, v in ik_args.items() for a in ("-p", f"{k}:={v}")],
+    ]
+    log = open(Path(folder) / "nodes.log", "w")  # noqa: SIM115 - closed below
+    relay = subprocess.Popen([sys.executable, __file__, "--role", "relay"], env=env, stdout=log, stderr=subprocess.STDOUT)
+    ik = subprocess.Popen(ik_command, env=env, stdout=log, stderr=subprocess.STDOUT)
+    pids = {"relay": relay.pid, "ik_node": ik.pid, "driver": os.getpid()}
+
+    robot = load_robot("irb2000")
+    unit_qdot = Resolver("gdls").solve(robot.jacobian(np.array(Q)), np.array([1.0, 0, 0, 0, 0, 0])).qdot
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = Node("bench_driver", context=context)
+    twist_pub = node.create_publisher(Twist, "twist_cmd", 10)
+    relay_pub = node.create_publisher(Twist, "relay_in", 10)
+    state_pub = node.create_publisher(JointState, "joint_states", 10)
+    streams = {"relay": Stream(), "ik_node": Stream()}
+
+    def on_relay(message: Float64MultiArray) -> None:
+        streams["relay"].received.append((time.perf_counter(), round(message.data[0] / UNIT) - 1))
+
+    def on_ik(message: Float64MultiArray) -> None:
+        qdot = np.asarray(message.data)
+        scale = float(qdot @ unit_qdot) / float(unit_qdot @ unit_qdot)
+        if scale > UNIT / 2:  # zeros while stale or before the first joint state
+            streams["ik_node"].received.append((time.perf_counter(), round(scale / UNIT) - 1))
+
+    node.create_subscription(Float64MultiArray, "relay_out", on_relay, 100)
+    node.create_subscription(Float64MultiArray, "joint_velocity_cmd", on_ik, 100)
+    spinner = EventsExecutor(context=context)
+    spinner.add_node(node)
+    state = JointState(name=NAMES, position=Q)
+    twist = Twist()
+    try:
+        deadline = time.monotonic() + 60
+        while not (twist_pub.get_subscription_count() and relay_pub.get_subscription_count() and streams["ik_node"].received):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"nodes did not come up; see {folder}/nodes.log")
+            state_pub.publish(state)
+            twist.linear.x = UNIT
+            twist_pub.publish(twist)
+            relay_pub.publish(twist)
+            spinner.spin_once(timeout_sec=0.01)
+        period = 1.0 / rate
+        warmup = 1.0
+        count = int((warmup + seconds) * rate)
+        sent = np.zeros(count)
+        start = time.perf_counter() + 0.05
+        cpu0 = wall0 = None
+        for k in range(count):
+            slot = start + k * period
+            while True:  # wait for the slot while handling the outputs
+                remaining = slot - time.perf_counter()
+                if remaining <= 0:
+                    break
+                spinner.spin_once(timeout_sec=min(remaining, 0.0005))
+            twist.linear.x = UNIT * (1 + k % MODULUS)
+            sent[k] = time.perf_counter()
+            first_pub, second_pub = (twist_pub, relay_pub) if k % 2 else (relay_pub, twist_pub)
+            first_pub.publish(twist)  # alternate the order: neither node is always served first
+            second_pub.publish(twist)
+            if k % max(1, round(rate / state_rate)) == 0:
+                state_pub.publish(state)
+            if k == int(warmup * rate):
+                cpu0 = {name: cpu_seconds(pid) for name, pid in pids.items()}
+                wall0 = time.perf_counter()
+        end = time.perf_counter() + 0.1
+        while time.perf_counter() < end:
+            spinner.spin_once(timeout_sec=0.001)
+        wall = time.perf_counter() - wall0 - 0.1
+        cpu1 = {name: cpu_seconds(pid) for name, pid in pids.items()}
+    finally:
+        for process in (relay, ik):
+            process.send_signal(signal.SIGINT)
+        for process in (relay, ik):
+            try:
+                process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                process.kill()
+        log.close()
+        spinner.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+
+    first = int(warmup * rate)
+    results: dict[str, dict[str, float]] = {}
+    for name, stream in streams.items():
+        latencies, answered = [], set()
+        for received_at, residue in stream.received:
+            # the most recent twist with this residue sent before the output arrived
+            last = int(np.searchsorted(sent, received_at, side="right")) - 1
+            k = last - (last - residue) % MODULUS
+            if k < first or k in answered:
+                continue  # warm-up, or a repeat (trigger=timer republishes the latest twist each tick)
+            answered.add(k)
+            latencies.append(received_at - sent[k])
+        lat = np.array(latencies) * 1e6
+        expected = count - first
+        if name == "ik_node" and trigger == "timer":
+            outputs = sum(1 for t, _ in stream.received if t >= sent[first])
+            missed = max(0, expected - outputs)
+        else:
+            missed = expected - len(answered)
+        results[name] = {
+            "p50": float(np.percentile(lat, 50)) if len(lat) else float("nan"),
+            "p99": float(np.percentile(lat, 99)) if len(lat) else float("nan"),
+            "missed": missed,
+            "expected": expected,
+            "cpu": 100.0 * (cpu1[name] - cpu0[name]) / wall,
+        }
+    results["driver"] = {"cpu": 100.0 * (cpu1["driver"] - cpu0["driver"]) / wall}
+    sent_steps = np.diff(sent[first:]) * 1e6
+    results["driver"]["send_p99"] = float(np.percentile(sent_steps, 99))
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--role", default="bench", choices=("bench", "relay"))
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--rate", type=float, default=1000.0)
+    args = parser.parse_args(argv)
+    if args.role == "relay":
+        return relay_main()
+    configs = [  # trigger, executor, recording, joint-state rate (Hz)
+        ("twist", "events", True, 100.0),
+        ("twist", "events", False, 100.0),
+        ("twist", "events", True, args.rate),
+        ("twist", "single", True, 100.0),
+        ("timer", "events", True, 100.0),
+    ]
+    print(f"{args.rate:g} Hz twists for {args.seconds:g} s per configuration (after 1 s warm-up); {os.cpu_count()} CPUs")
+    print()
+    print(
+        "| ik_node configuration | relay p50 µs | relay p99 µs | ik_node p50 µs | ik_node p99 µs | added p50 µs "
+        "| missed (ik/relay) | ik_node CPU % | relay CPU % | driver CPU % |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    base = 60 + os.getpid() % 30
+    for i, (trigger, executor, recording, state_rate) in enumerate(configs):
+        r = run_config(trigger, executor, recording, state_rate, args.seconds, args.rate, base + i)
+        ik, relay, driver = r["ik_node"], r["relay"], r["driver"]
+        label = f"trigger={trigger}, {executor}, recording {'on' if recording else 'off'}, joint states {state_rate:g} Hz"
+        print(
+            f"| {label} | {relay['p50']:.0f} | {relay['p99']:.0f} | {ik['p50']:.0f} | {ik['p99']:.0f} | "
+            f"{ik['p50'] - relay['p50']:+.0f} | {ik['missed']:.0f}/{relay['missed']:.0f} of {ik['expected']:.0f} | "
+            f"{ik['cpu']:.0f} | {relay['cpu']:.0f} | {driver['cpu']:.0f} |",
+            flush=True,
+        )
+    print()
+    print("added p50 = ik_node p50 − relay p50 in the same run. trigger=timer samples the twist at its own 1 kHz tick,")
+    print("so its latency includes up to one period of sampling delay (a fixed-rate controller's price).")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
