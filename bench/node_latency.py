@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -220,6 +221,7 @@ def run_config(
     results["driver"] = {"cpu": 100.0 * (cpu1["driver"] - cpu0["driver"]) / wall}
     sent_steps = np.diff(sent[first:]) * 1e6
     results["driver"]["send_p99"] = float(np.percentile(sent_steps, 99))
+    shutil.rmtree(folder, ignore_errors=True)  # the recording and node log (kept above on failure)
     return results
 
 
