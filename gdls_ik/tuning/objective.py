@@ -181,13 +181,13 @@ class StaticObjective:
         small = np.nonzero(np.square(ordered) <= tolerance)
         return _Grid(by_direction, ordered, np.square(ordered), squared, small, tolerance[small[0], 0])
 
-    def _values(self, values: Mapping[str, Array]) -> tuple[Array, Array, Array]:
+    def _lambda_epsilon(self, values: Mapping[str, Array]) -> tuple[Array, Array]:
+        """λ_max and ε per candidate; a method that does not read one (dls: ε) gets the resolver's default."""
         count = len(next(iter(values.values())))
-        full = {p: np.broadcast_to(np.asarray(values.get(p, DEFAULTS[p]), dtype=float), (count,)) for p in self.parameters}
-        lam = full.get("lambda_max", np.full(count, DEFAULTS["lambda_max"]))
-        eps = full.get("epsilon", np.full(count, DEFAULTS["epsilon"]))
-        gamma = full.get("gamma_max", np.full(count, DEFAULTS["gamma_max"]))
-        return lam, eps, gamma
+        lam, eps = (
+            np.broadcast_to(np.asarray(values.get(p, DEFAULTS[p]), dtype=float), (count,)) for p in ("lambda_max", "epsilon")
+        )
+        return lam, eps
 
     def norms(self, values: Mapping[str, Array], sigma: Array | None = None) -> tuple[Array, Array]:
         """‖ė_x‖ and ‖q̇*‖, each ``(P, G, T)``, on the objective's grid or on ``sigma``."""
@@ -196,7 +196,7 @@ class StaticObjective:
         law = METHODS[self.method].damping
         if law is None:  # sdls clamps instead of damping: no closed form, solve the synthetic Jacobians
             return self._resolver_norms(values, grid.by_direction)
-        lam_max, eps, _ = self._values(values)
+        lam_max, eps = self._lambda_epsilon(values)
         # σ broadcast to (P, G, 6) (a view): dls, mdls and nakamura size their output by σ's shape.
         sigma_p = np.broadcast_to(ordered, (len(lam_max), *ordered.shape))
         lam = law(sigma_p, lam_max[:, None, None], eps[:, None, None], self.cdls_scope)  # (P, G, 6)
