@@ -112,11 +112,14 @@ def test_gdls_damping_is_continuous_and_cdls_is_piecewise(results, name):
         assert np.all(trace.damping[near] > 0.0), "no corner: the Gaussian never sits at exactly 0 around ε"
 
         cdls = case.traces.get("cdls")
-        if cdls is None or not np.any(cdls.damping > 0):
-            continue  # cdls never inside its region on this trajectory (amtec_1): nothing piecewise to see
+        c_params = case.parameters.get("cdls")
+        if cdls is None:
+            continue
+        smallest = cdls.sigma[:, -1]
+        if not smallest.min() < c_params["epsilon"] < smallest.max():
+            continue  # σ_min never crosses cdls's ε here (always outside, or always inside): no edge to see
         lam = cdls.damping[:, -1]
         assert np.any(lam == 0.0) and np.any(lam > 0.0), "piecewise: exactly zero outside ε, positive inside"
-        c_params = case.parameters["cdls"]
         c_bound = gaussian_lipschitz(c_params["lambda_max"], c_params["epsilon"])
         edges = np.flatnonzero((lam[:-1] == 0.0) != (lam[1:] == 0.0))  # entering or leaving the region
         assert len(edges), "cdls crosses its region's edge"

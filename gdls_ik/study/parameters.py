@@ -97,6 +97,7 @@ def tuned_set(
     methods: dict[str, dict[str, Any]] = {"pinv": {}}
     provenance: dict[str, dict[str, Any]] = {}
     notes: list[str] = []
+    warned: dict[str, list[str]] = {}
     for method, entry in entries.items():
         if method not in METHODS or not isinstance(entry, dict):
             continue
@@ -107,6 +108,13 @@ def tuned_set(
         if "cdls_scope" in entry:
             methods[method]["cdls_scope"] = str(entry["cdls_scope"])
         provenance[method] = {k: v for k, v in entry.items() if k not in RESOLVER_KEYS}
+        if entry.get("feasible") is False:
+            notes.append(
+                f"{method}: the tuner found no parameters meeting Δ (its best reaches {entry.get('peak_joint_velocity', '?')})"
+            )
+        elif entry.get("warnings"):
+            warned.setdefault("; ".join(map(str, entry["warnings"])), []).append(method)
+    notes += [f"{', '.join(names)}: tuner says — {text}" for text, names in warned.items()]  # one line per warning
     if "sdls" not in methods:
         methods["sdls"] = {"gamma_max": SDLS_SEARCH}
         notes.append("sdls: not tuned by the GA; γ_max = the largest on a grid keeping ‖q̇‖ ≤ Δ on this trajectory")
