@@ -49,8 +49,9 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> _Parser:
     d = TuneSettings()
-    p = _Parser(prog=PROG, description=(__doc__ or "").split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.epilog = "\n".join((__doc__ or "").split("\n\n")[1:]) + "\nEvery choice is explained in docs/tuning.md."
+    text = (__doc__ or "").replace("``", "").split("\n\n")
+    p = _Parser(prog=PROG, description=text[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.epilog = "\n\n".join([*text[1:], "Every choice is explained in docs/tuning.md."])
     problem = p.add_argument_group("problem (eq. 10-12)")
     problem.add_argument("--robot", help="built-in robot or model path (default irb2000; table: irb2000 and amtec)")
     problem.add_argument("--method", choices=TUNABLE, help="method to tune (default gdls; table: all)")
