@@ -112,7 +112,7 @@ def plot_joint_velocities(traces: Sequence[Trace], path: Path, title: str, max_j
         ax.set_title(trace.label, fontsize=8)
         ax.set_xlabel("t (s)", fontsize=8)
     axes[0].set_ylabel("rad/s", fontsize=8)
-    axes[-1].legend(fontsize=6, ncol=3, loc="lower right")
+    axes[-1].legend(fontsize=6, ncol=3, loc="best", framealpha=0.7)  # peaks sit anywhere: let matplotlib choose
     return _save(figure, path, title)
 
 

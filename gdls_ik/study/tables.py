@@ -70,6 +70,7 @@ COMPACT = (
     "integral_cartesian_error",
     "max_position_error_mm",
     "integral_position_error_mm_s",
+    "final_position_error_mm",
     "max_orientation_error",
     "peak_joint_acceleration",
     "max_damping_step",
