@@ -23,6 +23,16 @@ DEFAULT_OBJECTIVE = "trajectory"
 SET_OBJECTIVES = {"tuned": None, "tuned-static": "static", "tuned-trajectory": "trajectory"}
 
 
+#: Section 5's order: the IRB 2000 cases (5.1), then the Amtec's (5.2).
+PAPER_ORDER = ("irb2000_1", "irb2000_2", "amtec_1", "amtec_2")
+
+
+def default_trajectories() -> list[str]:
+    """Every built-in trajectory, the paper's first and in its order."""
+    shipped = builtin_trajectories()
+    return [t for t in PAPER_ORDER if t in shipped] + [t for t in shipped if t not in PAPER_ORDER]
+
+
 def _sets(
     robot: str, names: list[str], objective: str, tuned_file: Path | None, delta: float
 ) -> tuple[list[ParameterSet], list[str]]:
@@ -61,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     names = [s.strip() for s in args.sets.split(",") if s.strip()]
     jobs = []
     try:
-        for spec in args.trajectory or builtin_trajectories():
+        for spec in args.trajectory or default_trajectories():
             trajectory = load_trajectory(spec)
             sets, warnings = _sets(trajectory.robot, names, args.objective, args.tuned, trajectory.max_joint_velocity)
             for warning in warnings:
@@ -83,7 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     markdown = "\n".join(o.markdown for o in outputs)
     (args.out / "study.md").write_text("# gdls-study\n\n" + markdown)
     (args.out / "study.json").write_text(dumps([o.data for o in outputs]))
-    (args.out / "summary.md").write_text("\n".join(o.compact for o in outputs if o.compact))
+    claims = [o.claims for o in outputs if o.claims]
+    merged = claims[0] + "".join(c.split("\n", 2)[2] for c in claims[1:]) if claims else ""  # one header
+    (args.out / "summary.md").write_text(merged + "\n" + "\n".join(o.compact for o in outputs if o.compact))
     print(markdown)
     figures = sum(1 for o in outputs for f in o.files if f.suffix == ".png")
     elapsed = time.perf_counter() - start

@@ -3,7 +3,7 @@
 Layout under ``--out DIR``::
 
     DIR/study.md, DIR/study.json                 every case, in order
-    DIR/summary.md                               one compact table per trajectory (paper vs tuned rows)
+    DIR/summary.md                               the claims table, then one compact table per trajectory
     DIR/<trajectory>/<set>/table.md, table.json
     DIR/<trajectory>/<set>/cartesian_error.png, tracking_error.png, joint_velocities.png, damping.png
 
@@ -25,7 +25,7 @@ from typing import Any
 from gdls_ik.study import figures
 from gdls_ik.study.parameters import ParameterSet
 from gdls_ik.study.run import CaseResult, run_trajectory
-from gdls_ik.study.tables import case_json, case_markdown, compact_markdown, dumps
+from gdls_ik.study.tables import case_json, case_markdown, claims_markdown, compact_markdown, dumps
 from gdls_ik.trajectory import Trajectory
 
 #: Methods drawn in the ‖ė_x‖ and tracking-error figures: the paper's four and Nakamura's. sdls's clamp
@@ -43,6 +43,7 @@ class CaseOutput:
     data: dict[str, Any]
     files: tuple[Path, ...]
     compact: str = ""
+    claims: str = ""
 
 
 def case_figures(case: CaseResult, folder: Path) -> list[Path]:
@@ -87,7 +88,8 @@ def trajectory_job(job: tuple[Trajectory, Sequence[ParameterSet], Path, bool]) -
     start = time.perf_counter()
     result = run_trajectory(trajectory, sets)
     outputs = [write_case(case, out, draw) for case in result.cases]
-    outputs[0] = replace(outputs[0], compact=compact_markdown(result.cases))  # the trajectory's compact table
+    # the trajectory's compact and claims tables ride on its first case
+    outputs[0] = replace(outputs[0], compact=compact_markdown(result.cases), claims=claims_markdown(result.cases))
     return outputs, time.perf_counter() - start
 
 

@@ -102,6 +102,29 @@ def compact_markdown(cases: list[CaseResult]) -> str:
     return "\n\n".join(parts) + "\n"
 
 
+#: The methods the paper's error claim compares (section 5).
+CLAIM_METHODS = ("dls", "cdls", "mdls", "gdls")
+
+
+def claims_markdown(cases: list[CaseResult]) -> str:
+    """One row per case: max position error (mm) and peak ‖q̇‖ of each claim method, and which is lowest.
+
+    "lowest" lists every method within 1 % (or 0.05 mm) of the best: differences below that are noise.
+    """
+    head = "| trajectory | set | " + " | ".join(f"{m} mm (peak ‖q̇‖)" for m in CLAIM_METHODS) + " | lowest max error |"
+    lines = [head, "|---|---|" + "---:|" * len(CLAIM_METHODS) + "---|"]
+    for case in cases:
+        shown = [m for m in CLAIM_METHODS if m in case.metrics]
+        errors = {m: case.metrics[m].max_position_error_mm for m in shown}
+        if not errors:
+            continue
+        low = min(errors.values())
+        best = " = ".join(m for m, e in errors.items() if e <= max(low * 1.01, low + 0.05))
+        cells = [f"{errors[m]:.2f} ({case.metrics[m].peak_qdot_norm:.2f})" if m in errors else "—" for m in CLAIM_METHODS]
+        lines.append(f"| {case.trajectory.name} | {case.parameter_set.name} | " + " | ".join(cells) + f" | {best} |")
+    return "\n".join(lines) + "\n"
+
+
 def case_json(case: CaseResult) -> dict[str, Any]:
     """Everything the Markdown shows, as plain JSON types."""
     t = case.trajectory
