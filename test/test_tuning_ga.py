@@ -42,7 +42,9 @@ def _grid_search(score, bounds: np.ndarray, points: int = 161, levels: int = 3) 
 
 
 def _differential_evolution(score, bounds: np.ndarray) -> float:
-    result = differential_evolution(score, bounds, vectorized=True, seed=7, tol=1e-12, popsize=30, maxiter=1000, polish=False)
+    result = differential_evolution(
+        score, bounds, vectorized=True, updating="deferred", seed=7, tol=1e-12, popsize=30, maxiter=1000, polish=False
+    )
     return float(result.fun)
 
 

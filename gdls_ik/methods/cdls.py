@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gdls_ik.methods.method import Array, Method
+from gdls_ik.methods.method import Array, Method, spread
 
 
 def damping(sigma: Array, lambda_max: Array, epsilon: Array, scope: str = "smallest") -> Array:
@@ -23,7 +23,7 @@ def damping(sigma: Array, lambda_max: Array, epsilon: Array, scope: str = "small
     ratio = sigma[..., -1:] / epsilon
     lam = lambda_max * np.sqrt(np.clip(1.0 - ratio * ratio, 0.0, None))
     if scope == "all":
-        return np.broadcast_to(lam, sigma.shape).astype(float)
+        return spread(lam, sigma)
     if scope == "singular":
         return np.where(sigma < epsilon, lam, 0.0)
     out = np.zeros(np.broadcast_shapes(sigma.shape, lam.shape))

@@ -7,14 +7,12 @@ Minimises ‖J q̇ − Ẋ‖² + λ²‖q̇‖²:
 
 from __future__ import annotations
 
-import numpy as np
-
-from gdls_ik.methods.method import Array, Method
+from gdls_ik.methods.method import Array, Method, spread
 
 
 def damping(sigma: Array, lambda_max: Array, epsilon: Array, scope: str = "smallest") -> Array:
     """λ_i = λ_max."""
-    return np.broadcast_to(lambda_max, sigma.shape).astype(float)
+    return spread(lambda_max, sigma)
 
 
 METHOD = Method("dls", ("lambda_max",), damping, "Wampler 1986; paper eq. 5-7 (constant lambda)")

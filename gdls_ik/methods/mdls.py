@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from gdls_ik.methods.method import Array, Method
+from gdls_ik.methods.method import Array, Method, spread
 
 
 def damping(sigma: Array, lambda_max: Array, epsilon: Array, scope: str = "smallest") -> Array:
     """λ_i = λ_max·exp(−(σ_min/ε)²)."""
     lam = lambda_max * np.exp(np.square(sigma[..., -1:]) * (-1.0 / (epsilon * epsilon)))
-    return np.broadcast_to(lam, sigma.shape).astype(float)
+    return spread(lam, sigma)
 
 
 METHOD = Method("mdls", ("lambda_max", "epsilon"), damping, "paper section 5.1 (Gaussian of sigma_min, all directions)")

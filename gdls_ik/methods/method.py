@@ -31,3 +31,8 @@ class Method:
     parameters: tuple[str, ...]
     damping: DampingLaw | None
     reference: str
+
+
+def spread(value: Array | float, sigma: Array) -> Array:
+    """One λ for every direction: ``value`` broadcast against ``sigma``, keeping any extra leading axes."""
+    return np.broadcast_to(value, np.broadcast_shapes(np.shape(value), sigma.shape)).astype(float)

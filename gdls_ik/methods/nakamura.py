@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from gdls_ik.methods.method import Array, Method
+from gdls_ik.methods.method import Array, Method, spread
 
 
 def damping(sigma: Array, lambda_max: Array, epsilon: Array, scope: str = "smallest") -> Array:
     """λ_i = λ_max·(1 − w/w_0)² below the threshold w_0 = ``epsilon``."""
     w = np.prod(sigma, axis=-1, keepdims=True)
     lam = lambda_max * np.clip(1.0 - w / epsilon, 0.0, None) ** 2
-    return np.broadcast_to(lam, sigma.shape).astype(float)
+    return spread(lam, sigma)
 
 
 METHOD = Method(
