@@ -7,6 +7,9 @@
 # is the shortest whole second keeping the peak speeds under 28 cm/s and 16 deg/s (the orientation change
 # of 1.57 rad sets it). 10 ms steps, CLIK gain 5 1/s. The redundancy is left to the resolver (no
 # null-space motion), so the arm need not end at q_final; the task-space target is what is tracked.
+# Under this reading of Table 3 the path meets no singularity: q2 stays in [-0.524, -0.349] and
+# sigma_min >= 0.12 all along (also on the joint-space line), so the paper's "double singularity around
+# step 40" (Fig. 10) is not reproduced; docs/study.md discusses it.
 name: amtec_1
 robot: amtec
 description: Amtec trajectory 1, from q_initial to q_final's pose through shoulder and wrist singularities
