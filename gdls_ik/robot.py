@@ -147,7 +147,10 @@ def _from_urdf_text(text: str, base_link: str | None, tip_link: str | None) -> R
 
 
 def load_robot(spec: str | Path, base_link: str | None = None, tip_link: str | None = None) -> Robot:
-    """Load a robot: a built-in name, a ``.yaml``/``.urdf`` path, or URDF text.
+    """Load a robot: a built-in name, a ``.yaml``/``.urdf`` path, URDF text, or model YAML text.
+
+    A string with a newline is text, not a name or path: URDF if it starts with ``<``, else model YAML (what
+    :meth:`Robot.to_yaml` writes, e.g. a recording's ``robot_model``).
 
     Raises:
         RobotModelError: unknown name, missing file, or a malformed model (the message says which part).
@@ -155,6 +158,8 @@ def load_robot(spec: str | Path, base_link: str | None = None, tip_link: str | N
     text = str(spec)
     if text.lstrip().startswith("<"):
         return _from_urdf_text(text, base_link, tip_link)
+    if isinstance(spec, str) and "\n" in spec:
+        return _from_yaml_text(spec, "robot model text")
     path = Path(text)
     if path.suffix == "" and "/" not in text:
         candidate = config_dir() / "robots" / f"{text}.yaml"

@@ -59,6 +59,18 @@ def test_chain_yaml_round_trip_is_exact(tmp_path, robot):
     np.testing.assert_array_equal(again.near_singular, robot.near_singular)
 
 
+def test_yaml_text_loads_like_its_file(robot):
+    again = load_robot(robot.to_yaml())  # a recording's robot_model, no temporary file
+    q = np.linspace(-1, 1, robot.dof)
+    np.testing.assert_array_equal(again.forward(q), robot.forward(q))
+    np.testing.assert_array_equal(again.jacobian(q), robot.jacobian(q))
+    assert (again.name, again.joint_names) == (robot.name, robot.joint_names)  # to_yaml does not carry the description
+    for field in ("lower", "upper", "velocity_limit", "near_singular", "home"):
+        np.testing.assert_array_equal(getattr(again, field), getattr(robot, field))
+    with pytest.raises(RobotModelError, match="robot model text: expected a mapping"):
+        load_robot("- just\n- a list\n")
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [

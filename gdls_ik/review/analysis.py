@@ -16,9 +16,7 @@ recorded method's damping law instead.
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -133,14 +131,11 @@ def _robot(recording: Recording, notes: list[str]) -> Robot | None:
     if not text:
         notes.append("no robot_model in the metadata: tracking error and σ cannot be recomputed")
         return None
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "robot_model.yaml"
-        path.write_text(text)
-        try:
-            return load_robot(path)
-        except GdlsIkError as error:
-            notes.append(f"the recorded robot_model does not load: {error}")
-            return None
+    try:
+        return load_robot(text)
+    except GdlsIkError as error:
+        notes.append(f"the recorded robot_model does not load: {error}")
+        return None
 
 
 def _parameters(recording: Recording, notes: list[str]) -> dict[str, Any]:
