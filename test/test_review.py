@@ -238,3 +238,23 @@ def test_tool_frame_twists_without_status_are_recomputed_from_the_model(tmp_path
     np.testing.assert_allclose(trace.cartesian_error_norm, np.linalg.norm(result.cartesian_error[:, 0], axis=-1), atol=1e-9)
     assert analysis.status_time == {} and "no ik_node status recorded" in review.summary
     assert analysis.parameter_changes == ["2.00 s: lambda_max → 0.2"] and "lambda_max → 0.2" in review.summary
+
+
+def test_recording_hands_out_its_robot_parameters_and_messages_by_name(tmp_path, irb):
+    _, robot, result = irb
+    recording = read_recording(record(tmp_path / "run.mcap", irb))
+    q = result.q[10, 0]
+    np.testing.assert_array_equal(recording.robot().forward(q), robot.forward(q))
+    assert recording.ik_parameters() == {**GDLS, **IK}
+    twists = recording.messages("/twist_cmd")
+    assert len(twists) == recording.topics["/twist_cmd"].count == 500
+    np.testing.assert_allclose([m.linear.x for m in twists], result.twist[:, 0, 0], rtol=0, atol=0)
+    with pytest.raises(KeyError):
+        recording.messages("/no_such_topic")
+
+    recording.metadata.pop("robot_model")
+    recording.metadata["ik_parameters"] = "[1, 2"
+    with pytest.raises(RecordingError, match="no robot_model"):
+        recording.robot()
+    with pytest.raises(RecordingError, match="ik_parameters is not YAML"):
+        recording.ik_parameters()

@@ -21,14 +21,13 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from gdls_ik.exceptions import GdlsIkError
 from gdls_ik.metrics import Metrics
 from gdls_ik.resolver import Resolver
-from gdls_ik.review.recording import Recording
-from gdls_ik.robot import Robot, load_robot
+from gdls_ik.review.recording import Recording, RecordingError
+from gdls_ik.robot import Robot
 from gdls_ik.status import STATUS_FIELDS, StatusCode
 from gdls_ik.study.trace import Trace
 from gdls_ik.study.tracking import cartesian_velocity_error, integrate_twists, pose_errors, singular_values
@@ -127,27 +126,22 @@ def _nearest(source: Array, target: Array) -> Array:
 
 
 def _robot(recording: Recording, notes: list[str]) -> Robot | None:
-    text = recording.metadata.get("robot_model", "")
-    if not text:
+    try:
+        return recording.robot()
+    except RecordingError:
         notes.append("no robot_model in the metadata: tracking error and σ cannot be recomputed")
         return None
-    try:
-        return load_robot(text)
     except GdlsIkError as error:
         notes.append(f"the recorded robot_model does not load: {error}")
         return None
 
 
 def _parameters(recording: Recording, notes: list[str]) -> dict[str, Any]:
-    text = recording.metadata.get("ik_parameters", "")
-    if not text:
-        return {}
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        notes.append(f"ik_parameters is not YAML: {error}")
+        return recording.ik_parameters()
+    except RecordingError as error:
+        notes.append(str(error))
         return {}
-    return data if isinstance(data, dict) else {}
 
 
 def _trajectory(recording: Recording, robot: Robot | None, notes: list[str]) -> Trajectory | None:

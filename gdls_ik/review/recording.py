@@ -16,6 +16,7 @@ from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+import yaml
 from mcap.exceptions import McapError
 from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
@@ -23,6 +24,7 @@ from mcap_ros2.decoder import DecoderFactory
 from numpy.typing import NDArray
 
 from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.robot import Robot, load_robot
 
 MAGIC = b"\x89MCAP0\r\n"
 METADATA_NAME = "gdls_ik"
@@ -102,6 +104,38 @@ class Recording:
             if topic.type == message_type and topic.name.endswith(suffix) and topic.count:
                 return topic
         return None
+
+    def robot(self) -> Robot:
+        """The recorded robot model (metadata ``robot_model``).
+
+        Raises:
+            RecordingError: the metadata has no robot_model.
+            RobotModelError: it does not load.
+        """
+        text = self.metadata.get("robot_model", "")
+        if not text:
+            raise RecordingError(f"{self.path}: no robot_model in the metadata")
+        return load_robot(text)
+
+    def ik_parameters(self) -> dict[str, Any]:
+        """The ik_node parameters in effect at start (metadata ``ik_parameters``); empty if absent or not a mapping.
+
+        Raises:
+            RecordingError: the value is not YAML.
+        """
+        try:
+            data = yaml.safe_load(self.metadata.get("ik_parameters", ""))
+        except yaml.YAMLError as error:
+            raise RecordingError(f"ik_parameters is not YAML: {error}") from None
+        return data if isinstance(data, dict) else {}
+
+    def messages(self, name: str) -> list[SimpleNamespace]:
+        """The decoded messages of the topic called ``name``, in time order (see :meth:`decode`).
+
+        Raises:
+            KeyError: no such topic.
+        """
+        return self.decode(self.topics[name])[0]
 
     def decode(self, topic: Topic) -> tuple[list[SimpleNamespace], NDArray[np.float64]]:
         """The decoded messages of ``topic`` and their receive times (s), in time order; undecodable ones are
