@@ -17,8 +17,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from gdls_ik import Resolver, load_robot
+from gdls_ik.review.summary import twist_span
 from gdls_ik.ros.conversions import twist_message
-from gdls_ik.ros.demo import run_demo
+from gdls_ik.ros.demo import format_summary, run_demo
 from gdls_ik.run_summary import read_recording
 
 NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
@@ -142,14 +143,20 @@ def test_demo_runs_the_loop_and_summarises_the_recording(tmp_path):
     result = run_demo(str(short), folder=tmp_path / "runs", domain_id=next_domain_id(), timeout=40.0, echo=False)
     assert result.ok, (result.problems, result.log.read_text()[-3000:] if result.log else "")
     assert result.exit_codes == {"ik_node": 0, "sim_arm": 0, "twist_player": 0}
-    s = result.summary
+    (analysis,) = result.review.analyses
+    s = analysis.metrics
+    assert len(analysis.trace.error_times) > 0  # the position error was recomputed, not left at its default
     assert 0 < s.peak_qdot_norm <= 0.8 + 1e-9  # Δ holds
     assert np.isfinite(s.max_position_error_mm) and s.final_position_error_mm < s.max_position_error_mm + 1e-9
     assert s.final_position_error_mm < 5.0  # the closed loop ends on the path
-    assert 0.9 < s.duration < 3.0 and s.cycles > 100
-    recording = read_recording(result.recording)
+    assert 0.9 < twist_span(analysis) < 3.0 and sum(analysis.status_counts.values()) > 100
+    recording = analysis.recording
     assert recording.complete and recording.metadata["trajectory"] == str(short)
     assert (tmp_path / "runs" / "latest.mcap").resolve() == result.recording
+    # the review's figures, and the printed summary ending with where they are
+    folder = result.recording.with_name(f"{result.recording.stem}_review")
+    assert len(result.review.figures) == 4 and all(p.parent == folder and p.is_file() for p in result.review.figures)
+    assert format_summary(result).splitlines()[-1] == f"figures    4 PNG in {folder}/"
 
 
 def test_ament_layout_finds_the_executables_like_ros2_run(tmp_path):

@@ -34,6 +34,8 @@ from gdls_ik.study.tracking import cartesian_velocity_error, integrate_twists, p
 from gdls_ik.trajectory import Trajectory, load_trajectory
 
 Array = NDArray[np.float64]
+#: Status codes of cycles where the resolver ran, so σ and λ are this cycle's.
+SOLVED = (StatusCode.OK, StatusCode.DAMPING, StatusCode.VELOCITY_LIMITED, StatusCode.JOINT_LIMIT)
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,9 @@ class Analysis:
         duration: first to last message (s).
         start_time: receive time taken as t = 0 (s after the recording's origin_ns).
         status_time: status code name → time spent in it (s).
+        status_counts: status code name → number of cycles with it.
+        min_sigma: the smallest σ_min of the cycles that solved (OK, DAMPING, VELOCITY_LIMITED, JOINT_LIMIT;
+            the others report a held or zero σ), NaN without status.
         stale_events: (start s, length s) of each run of STALE_COMMAND status.
         command_gaps: (start s, length s) of each gap between twists longer than command_timeout.
         tracking: how the tracking error was computed.
@@ -79,6 +84,8 @@ class Analysis:
     duration: float
     start_time: float
     status_time: dict[str, float] = field(default_factory=dict)
+    status_counts: dict[str, int] = field(default_factory=dict)
+    min_sigma: float = float("nan")
     stale_events: list[tuple[float, float]] = field(default_factory=list)
     command_gaps: list[tuple[float, float]] = field(default_factory=list)
     tracking: str = ""
@@ -293,6 +300,11 @@ def analyse(recording: Recording) -> Analysis:
             spent = float(hold[codes == code].sum())
             if spent > 0:
                 analysis.status_time[code.name] = spent
+            if (codes == code).any():
+                analysis.status_counts[code.name] = int((codes == code).sum())
+        solved = np.isin(codes, SOLVED)
+        if solved.any():
+            analysis.min_sigma = float(status_rows[solved, STATUS_FIELDS.index("sigma_min")].min())
         analysis.stale_events = _runs(codes == StatusCode.STALE_COMMAND, status_times)
 
     states_topic = recording.find("sensor_msgs/msg/JointState")

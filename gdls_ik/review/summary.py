@@ -1,4 +1,5 @@
-"""The review's printed summary of one recording, and the side-by-side table of ``--compare``."""
+"""The review's printed summary of one recording, the side-by-side table of ``--compare``, and the demo's short
+table (:func:`run_table`)."""
 
 from __future__ import annotations
 
@@ -85,3 +86,35 @@ def compare_text(a: Analysis, b: Analysis, label_a: str, label_b: str) -> str:
         values = [fmt.format(row[key]) if row else "—" for row in rows]
         lines.append(f"{header:<18} {values[0]:>22} {values[1]:>22}")
     return "\n".join(lines)
+
+
+def twist_span(analysis: Analysis) -> float:
+    """First to last commanded twist (s), i.e. how long the trajectory ran; 0 without twists."""
+    for kind in ("geometry_msgs/msg/Twist", "geometry_msgs/msg/TwistStamped"):  # the twist topic analyse() uses
+        for topic in analysis.topics:
+            if topic.type == kind and topic.count:
+                return topic.span
+    return 0.0
+
+
+def run_table(analysis: Analysis) -> str:
+    """The demo's few numbers: message and cycle counts, then one table row of peak ‖q̇‖, max and final position
+    error, time damped, time velocity-limited and min σ_min (NaN where the recording does not tell)."""
+    m = analysis.metrics
+    nan = float("nan")
+    peak, damped = (m.peak_qdot_norm, m.time_damped) if m else (nan, nan)
+    tracked = m is not None and analysis.trace is not None and len(analysis.trace.error_times) > 0
+    max_error, final_error = (m.max_position_error_mm, m.final_position_error_mm) if m and tracked else (nan, nan)
+    codes = ", ".join(f"{k} {v}" for k, v in analysis.status_counts.items()) or "none recorded"
+    return "\n".join(
+        [
+            f"{sum(t.count for t in analysis.topics)} messages: " + ", ".join(f"{t.name} {t.count}" for t in analysis.topics),
+            f"{sum(analysis.status_counts.values())} cycles over {twist_span(analysis):.2f} s of trajectory; status: {codes}",
+            "",
+            "| peak ‖q̇‖ rad/s | max position error mm | final position error mm | time damped s | time velocity-limited s "
+            "| min σ_min |",
+            "|---|---|---|---|---|---|",
+            f"| {peak:.3f} | {max_error:.2f} | {final_error:.3f} | {damped:.2f} "
+            f"| {analysis.status_time.get('VELOCITY_LIMITED', 0.0):.2f} | {analysis.min_sigma:.4f} |",
+        ]
+    )

@@ -1,16 +1,17 @@
-"""``demo``: the closed loop as separate processes over real DDS, recorded, then summarised.
+"""``demo``: the closed loop as separate processes over real DDS, recorded, then reviewed.
 
     demo                                  # IRB 2000, trajectory 1 through the wrist singularity, G-DLS
     demo --trajectory amtec_1 --method dls
 
 Starts ik_node (recording), sim_arm (at the trajectory's q0) and twist_player (the trajectory, closed loop
 from ee_pose) on a private ROS_DOMAIN_ID with localhost-only discovery, waits for the player to finish,
-stops the nodes with SIGINT (ik_node then finishes the MCAP), and prints a summary of the recording.
+stops the nodes with SIGINT (ik_node then finishes the MCAP), reviews the recording once
+(:func:`gdls_ik.review.review_recording`: figures in ``<recording stem>_review/`` beside it) and prints the
+demo's short table from that review followed by the review's summary, whose last line says where the figures are.
 IK parameters: config/ik_node.yaml, then the tuner's config/<robot>.yaml when it exists, else the paper's
 values for the method (config/paper_parameters.yaml).
 
-``run_demo`` returns a :class:`DemoResult`; steps after the run (e.g. a review of ``result.recording``)
-take it from there, see ``main``.
+``run_demo`` returns a :class:`DemoResult` carrying the :class:`~gdls_ik.review.ReviewResult`.
 """
 
 from __future__ import annotations
@@ -26,9 +27,10 @@ from pathlib import Path
 
 from gdls_ik.exceptions import GdlsIkError
 from gdls_ik.paper import paper_parameters
+from gdls_ik.review import RecordingError, ReviewResult, review_recording
+from gdls_ik.review.summary import run_table
 from gdls_ik.robot import config_dir
 from gdls_ik.ros.recorder import recording_file_name
-from gdls_ik.run_summary import RunSummary, read_recording, summarize
 from gdls_ik.trajectory import builtin_trajectories, load_trajectory
 
 NODES = ("ik_node", "sim_arm", "twist_player")
@@ -36,10 +38,10 @@ NODES = ("ik_node", "sim_arm", "twist_player")
 
 @dataclass
 class DemoResult:
-    """What a run left: the recording, its summary, and how each process ended."""
+    """What a run left: the recording, its review, and how each process ended."""
 
     recording: Path
-    summary: RunSummary | None
+    review: ReviewResult | None
     exit_codes: dict[str, int | None] = field(default_factory=dict)
     log: Path | None = None
     parameter_source: str = ""
@@ -47,7 +49,7 @@ class DemoResult:
 
     @property
     def ok(self) -> bool:
-        return not self.problems and self.summary is not None
+        return not self.problems and self.review is not None
 
 
 def _flag(value: object) -> str:
@@ -152,8 +154,11 @@ def run_demo(
         if code != 0:
             result.problems.append(f"{node} exited with {code}")
     if recording.is_file():
-        result.summary = summarize(read_recording(recording))
         _link_latest(recording)
+        try:
+            result.review = review_recording(recording)
+        except RecordingError as error:  # e.g. ik_node died before its first chunk
+            result.problems.append(f"review: {error}")
     else:
         result.problems.append(f"no recording at {recording}")
     return result
@@ -203,24 +208,17 @@ def _link_latest(recording: Path) -> None:
 
 
 def format_summary(result: DemoResult) -> str:
-    s = result.summary
-    if s is None:
+    """The short table, any problems, then the review's summary (its last line: where the figures are)."""
+    if result.review is None:
         return "no summary: " + "; ".join(result.problems)
-    counts = ", ".join(f"{k} {v}" for k, v in s.status_counts.items() if v)
     size = result.recording.stat().st_size / 1e6
     lines = [
         f"recording: {result.recording} ({size:.2f} MB; also {result.recording.parent / 'latest.mcap'})",
-        f"  {sum(s.message_counts.values())} messages: " + ", ".join(f"{t} {n}" for t, n in s.message_counts.items()),
-        f"  {s.cycles} cycles over {s.duration:.2f} s of trajectory; status: {counts}",
-        "",
-        "| peak ‖q̇‖ rad/s | max position error mm | final position error mm | time damped s | time velocity-limited s "
-        "| min σ_min |",
-        "|---|---|---|---|---|---|",
-        f"| {s.peak_qdot_norm:.3f} | {s.max_position_error_mm:.2f} | {s.final_position_error_mm:.3f} | {s.time_damped:.2f} | "
-        f"{s.time_velocity_limited:.2f} | {s.min_sigma:.4f} |",
+        run_table(result.review.analyses[0]),
     ]
     if result.problems:
         lines.append("problems: " + "; ".join(result.problems))
+    lines += ["", result.review.summary]
     return "\n".join(lines)
 
 
@@ -248,7 +246,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"demo: {error}", file=sys.stderr)
         return 2
     print(format_summary(result))
-    # Steps after the run (a review of result.recording, issue 5) go here.
     if not result.ok and result.log is not None and result.log.is_file():
         print("--- last lines of the node output ---\n" + "\n".join(result.log.read_text().splitlines()[-20:]), file=sys.stderr)
     return 0 if result.ok else 1
