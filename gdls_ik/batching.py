@@ -17,6 +17,15 @@ _WORKERS = max(1, min(2, os.cpu_count() or 1))
 _pool: ThreadPoolExecutor | None = None
 
 
+def _forget_pool() -> None:
+    """A forked child inherits the pool object but not its threads: start a fresh one when needed."""
+    global _pool
+    _pool = None
+
+
+os.register_at_fork(after_in_child=_forget_pool)
+
+
 def map_halves(function: Callable[..., T], *arrays: np.ndarray) -> list[T]:
     """``function`` on the whole batch, or on its two halves in parallel when the batch is large."""
     count = len(arrays[0])

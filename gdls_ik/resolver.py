@@ -43,7 +43,8 @@ DEFAULTS: dict[str, Any] = {
 
 
 def _positive(name: str, value: Any, allow_zero: bool) -> Array | float:
-    array = np.asarray(value, dtype=float) if not isinstance(value, (int, float)) else float(value)
+    # Scalars of any kind (int, np.float32, a 0-d array) become a float: only a real batch stays an array.
+    array = float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=float)
     ok = np.isfinite(array) & ((array >= 0) if allow_zero else (array > 0))
     if not np.all(ok):
         bound = "≥ 0" if allow_zero else "> 0"

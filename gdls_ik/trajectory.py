@@ -77,22 +77,29 @@ class Trajectory:
         """The desired motion for ``robot`` (start pose from FK(q0))."""
         start = robot.forward(self.q0)
         if self.offset is not None:
-            delta, turn = self.offset, np.zeros(3)
+            displacement, rotation_vector = self.offset, np.zeros(3)
         else:
             end = robot.forward(self.q_final)
-            delta = end[:3, 3] - start[:3, 3]
-            turn = rotation_log(end[:3, :3] @ start[:3, :3].T)
-        return Reference(start[:3, 3].copy(), start[:3, :3].copy(), delta, turn, self.duration)
+            displacement = end[:3, 3] - start[:3, 3]
+            rotation_vector = rotation_log(end[:3, :3] @ start[:3, :3].T)
+        return Reference(start[:3, 3].copy(), start[:3, :3].copy(), displacement, rotation_vector, self.duration)
 
 
 @dataclass(frozen=True)
 class Reference:
-    """Desired tool pose and twist over time (see the module docstring)."""
+    """Desired tool pose and twist over time (see the module docstring).
+
+    Attributes:
+        position, rotation: the start pose p_0, R_0.
+        displacement: Δp, the straight-line displacement of the tool point (m).
+        rotation_vector: φ, the geodesic rotation R_1·R_0ᵀ as a rotation vector (rad).
+        duration: T (s).
+    """
 
     position: Array
     rotation: Array
-    delta: Array
-    turn: Array
+    displacement: Array
+    rotation_vector: Array
     duration: float
 
     def at(self, t: Array | float) -> tuple[Array, Array, Array]:
@@ -100,9 +107,9 @@ class Reference:
         tau = np.clip(np.asarray(t, dtype=float) / self.duration, 0.0, 1.0)
         s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
         sdot = 30.0 * tau**2 * (1.0 - tau) ** 2 / self.duration
-        position = self.position + s[..., None] * self.delta
-        rotation = rotation_exp(s[..., None] * self.turn) @ self.rotation
-        twist = np.concatenate([sdot[..., None] * self.delta, sdot[..., None] * self.turn], axis=-1)
+        position = self.position + s[..., None] * self.displacement
+        rotation = rotation_exp(s[..., None] * self.rotation_vector) @ self.rotation
+        twist = np.concatenate([sdot[..., None] * self.displacement, sdot[..., None] * self.rotation_vector], axis=-1)
         return position, rotation, twist
 
 

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import multiprocessing
+
 import numpy as np
 import pytest
 from conftest import random_configurations
 
-from gdls_ik import InvalidInputError, load_robot
+from gdls_ik import InvalidInputError, batching, load_robot
 from gdls_ik.transforms import orientation_error, rotation_exp, rotation_log
 
 
@@ -42,14 +44,31 @@ def test_single_and_batch_paths_agree(robot, rng):
         np.testing.assert_allclose(jac, jacobians[i], atol=1e-12)
 
 
-def test_large_batch_split_over_threads_matches_small_batches(rng):
+def test_large_batch_split_over_threads_matches_small_batches(rng, monkeypatch):
+    # force the two-thread split whatever the runner's CPU count, and check that it really happened
+    monkeypatch.setattr(batching, "_WORKERS", 2)
+    calls = []
+    original = batching.map_halves
+    monkeypatch.setattr("gdls_ik.chain.map_halves", lambda fn, *arrays: calls.append(len(arrays[0])) or original(fn, *arrays))
     robot = load_robot("panda")
     q = random_configurations(robot, rng, 5000)
     poses, jacobians = robot.forward_and_jacobian(q)
+    assert calls == [5000] and batching._pool is not None
     for lo in (0, 2499, 2500, 4999):
-        pose, jac = robot.chain.forward_and_jacobian(q[lo : lo + 1])
+        pose, jac = robot.chain._batch(q[lo : lo + 1])
         np.testing.assert_allclose(poses[lo], pose[0], atol=1e-14)
         np.testing.assert_allclose(jacobians[lo], jac[0], atol=1e-14)
+
+
+def test_forked_child_runs_large_batches(rng):
+    """The thread pool does not survive fork(): a child starts its own instead of waiting on dead threads."""
+    robot = load_robot("irb2000")
+    q = random_configurations(robot, rng, 2 * batching.MIN_SPLIT)
+    expected = robot.forward(q)  # the parent's pool exists from here on (on a multi-core machine)
+    context = multiprocessing.get_context("fork")
+    with context.Pool(1) as pool:
+        result = pool.apply_async(robot.forward, (q,))
+        np.testing.assert_array_equal(result.get(timeout=60), expected)
 
 
 def test_pose_is_a_rigid_transform(robot, rng):

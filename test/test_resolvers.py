@@ -248,3 +248,12 @@ def test_array_parameters_need_a_matching_batch():
         resolver.solve(np.eye(6), np.zeros(6))
     with pytest.raises(InvalidInputError):
         resolver.solve(np.eye(6)[None].repeat(3, 0), np.zeros(6))
+
+
+@pytest.mark.parametrize("value", [np.float32(0.09), np.int64(0), np.array(0.09), 1])
+def test_numpy_scalars_are_scalar_parameters(value):
+    robot = load_robot("irb2000")
+    jac = robot.jacobian(robot.home)
+    sol = Resolver("gdls", lambda_max=value, epsilon=np.float64(0.037)).solve(jac, np.ones(6))
+    expected = solve(jac, np.ones(6), method="gdls", lambda_max=float(value), epsilon=0.037)
+    np.testing.assert_allclose(sol.qdot, expected.qdot, rtol=1e-6)

@@ -61,7 +61,7 @@ class JointPathTrajectory(Trajectory):
     def reference(self, robot: Robot) -> Reference:
         base = super().reference(robot)
         return JointPathReference(
-            base.position, base.rotation, base.delta, base.turn, base.duration, robot, self.q0, self.q_final
+            base.position, base.rotation, base.displacement, base.rotation_vector, base.duration, robot, self.q0, self.q_final
         )
 
 
