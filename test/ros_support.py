@@ -23,6 +23,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
+from gdls_ik.review.recording import Recording
+
 ROOT = Path(__file__).resolve().parents[1]
 _counter = itertools.count()
 
@@ -135,7 +137,7 @@ def output_of(process: subprocess.Popen[str]) -> str:
     return log.read()
 
 
-def check_stops(recording: Any, namespace: str, timeout: float, period: float) -> int:
+def check_stops(recording: Recording, namespace: str, timeout: float, period: float) -> int:
     """From an ik_node recording: every moving→zero transition came at the first cycle after the command timeout.
 
     The bound is one period after the timeout, plus however late the OS ran that very tick (this VM stalls
@@ -143,9 +145,9 @@ def check_stops(recording: Any, namespace: str, timeout: float, period: float) -
     """
     import numpy as np
 
-    twists = np.array(recording.log_times[f"{namespace}/twist_cmd"]) * 1e-9
-    times = np.array(recording.log_times[f"{namespace}/joint_velocity_cmd"]) * 1e-9
-    moving = np.array([any(m.data) for m in recording.messages[f"{namespace}/joint_velocity_cmd"]])
+    twists = recording.topics[f"{namespace}/twist_cmd"].times(recording.origin_ns)
+    commands, times = recording.decode(recording.topics[f"{namespace}/joint_velocity_cmd"])  # s after origin_ns too
+    moving = np.array([any(m.data) for m in commands])
     stops = np.flatnonzero(moving[:-1] & ~moving[1:]) + 1
     tolerance = 0.002  # log_time is taken after the cycle's computation, the receipt time before decoding
     for k in stops:

@@ -17,10 +17,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from gdls_ik import Resolver, load_robot
+from gdls_ik.review import read_recording
 from gdls_ik.review.summary import twist_span
 from gdls_ik.ros.conversions import twist_message
 from gdls_ik.ros.demo import format_summary, run_demo
-from gdls_ik.run_summary import read_recording
 
 NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
 GENERIC = np.array([0.3, 0.4, -1.2, 0.5, 0.9, -0.4])

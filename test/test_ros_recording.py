@@ -16,10 +16,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from gdls_ik import load_robot
+from gdls_ik.review import read_recording
 from gdls_ik.ros.conversions import pose_message, twist_message
 from gdls_ik.ros.ik_node import IkNode
 from gdls_ik.ros.msg_definitions import message_definition
-from gdls_ik.run_summary import read_recording
 from gdls_ik.status import STATUS_FIELDS, StatusCode
 
 NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
@@ -208,7 +208,7 @@ def test_sigint_and_sigterm_finish_the_file(ros, tmp_path, sig):
     assert summary is not None  # footer and summary written
     recording = read_recording(tmp_path / "clean.mcap")
     assert recording.complete
-    assert _streamed(recording.messages[f"{ros.namespace}/twist_cmd"]) == list(range(len(times)))
+    assert _streamed(recording.messages(f"{ros.namespace}/twist_cmd")) == list(range(len(times)))
 
 
 def test_sigkilled_run_is_readable_up_to_its_last_second(ros, tmp_path):
@@ -220,12 +220,12 @@ def test_sigkilled_run_is_readable_up_to_its_last_second(ros, tmp_path):
     recording = read_recording(tmp_path / "killed.mcap")
     assert not recording.complete
     topic = f"{ros.namespace}/twist_cmd"
-    kept = set(_streamed(recording.messages[topic]))
+    kept = set(_streamed(recording.messages(topic)))
     must_have = {k for k, t in enumerate(times) if t < killed_at - 1.0}
     assert len(must_have) > 250
     assert must_have <= kept, f"lost {sorted(must_have - kept)[:10]}..."
     assert recording.metadata["robot"] == "irb2000"
-    commands = np.array(recording.log_times[f"{ros.namespace}/joint_velocity_cmd"]) * 1e-9
+    commands = recording.topics[f"{ros.namespace}/joint_velocity_cmd"].times()  # wall-clock s, file order
     assert len(commands) > 200 and commands[-1] >= killed_wall - 1.0  # the node's own output: at most 1 s lost
     assert np.diff(commands).max() < 0.2  # and no hole before that
     # the plain mcap way on a torn file (docs/recording.md): non-seeking reader, file order
@@ -236,4 +236,4 @@ def test_sigkilled_run_is_readable_up_to_its_last_second(ros, tmp_path):
                 seen += channel.topic == topic
         except Exception:  # noqa: BLE001 - the torn end
             pass
-    assert seen == len(recording.messages[topic])
+    assert seen == recording.topics[topic].count
