@@ -124,7 +124,7 @@ def test_progress_reports_a_best_that_never_gets_worse_and_the_stop_criterion_en
     assert seen[-1][1] == result.objective
 
 
-def test_sdls_static_tune_finds_the_largest_clamp_that_holds_delta():
+def test_sdls_static_tune_finds_the_largest_clamp_that_holds_max_joint_velocity():
     result = tune("irb2000", "sdls", sigma_range="auto", sigma_points=41, population=30, generations=25)
     assert result.feasible
     gamma = result.parameters["gamma_max"]

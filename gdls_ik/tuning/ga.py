@@ -66,12 +66,14 @@ class GaOutcome:
 class _Fitness:
     """pygad's batched fitness: decode, look up or score, track the best."""
 
-    def __init__(self, evaluate: Evaluate, bounds: Array, settings: TuneSettings, delta: float, bound: float) -> None:
+    def __init__(
+        self, evaluate: Evaluate, bounds: Array, settings: TuneSettings, max_joint_velocity: float, bound: float
+    ) -> None:
         self.evaluate = evaluate
         self.bounds = bounds
         self.bits = settings.bits
         self.coding = settings.coding
-        self.delta = delta
+        self.max_joint_velocity = max_joint_velocity
         self.bound = bound
         self.penalty = settings.penalty
         self.tiny = 1e-12 * max(bound, 1e-300)
@@ -88,7 +90,7 @@ class _Fitness:
             rows = np.asarray(solutions)[[position[k] for k in missing]]
             values = decode(rows, self.bounds, self.bits, self.coding)
             result = self.evaluate(values)
-            scores = penalised(result, self.delta, self.bound, self.penalty)
+            scores = penalised(result, self.max_joint_velocity, self.bound, self.penalty)
             for i, key in enumerate(missing):
                 entry = (float(scores[i]), float(result.objective[i]), float(result.peak_joint_velocity[i]))
                 self.cache[key] = entry

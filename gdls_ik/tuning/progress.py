@@ -13,7 +13,7 @@ class ProgressBar:
         self, label: str, max_joint_velocity: float, stream: TextIO | None = None, width: int = 24, every: int = 10
     ) -> None:
         self.label = label
-        self.delta = max_joint_velocity
+        self.max_joint_velocity = max_joint_velocity
         self.stream = stream or sys.stderr
         self.width = width
         self.every = every
@@ -26,7 +26,7 @@ class ProgressBar:
         filled = round(self.width * generation / max(generations, 1))
         bar = "#" * filled + "-" * (self.width - filled)
         line = f"[{bar}] gen {generation:>4}/{generations}  best {self.label} {objective:.6g}"
-        line += f"  peak ‖q̇*‖ {peak:.4g} (Δ {self.delta:g})"
+        line += f"  peak ‖q̇*‖ {peak:.4g} (Δ {self.max_joint_velocity:g})"
         if self.tty:
             self.stream.write("\r" + line + "\x1b[K")
         else:

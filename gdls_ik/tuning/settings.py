@@ -138,8 +138,10 @@ class TuneSettings:
             InvalidParameterError: a value out of its domain (the message names the option).
         """
         defaults = tuning_defaults(robot.name)
-        delta = self.max_joint_velocity if self.max_joint_velocity is not None else defaults.get("max_joint_velocity")
-        if delta is None:
+        max_joint_velocity = (
+            self.max_joint_velocity if self.max_joint_velocity is not None else defaults.get("max_joint_velocity")
+        )
+        if max_joint_velocity is None:
             raise InvalidParameterError(f"no default max_joint_velocity for robot {robot.name!r}; pass --max-joint-velocity")
         configuration = self.configuration
         if configuration is None and self.objective == "static":
@@ -151,7 +153,7 @@ class TuneSettings:
             trajectories = tuple(defaults.get("trajectories") or _trajectories_for(robot.name))
         resolved = replace(
             self,
-            max_joint_velocity=float(delta),
+            max_joint_velocity=float(max_joint_velocity),
             configuration=configuration,
             max_linear_speed=float(_pick(self.max_linear_speed, defaults.get("max_linear_speed"))),
             max_angular_speed=float(_pick(self.max_angular_speed, defaults.get("max_angular_speed"))),

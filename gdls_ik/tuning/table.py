@@ -64,11 +64,11 @@ def build_table(
     ``base`` sets one; ``jobs`` > 1 runs the tunes in that many processes (each tune is seeded: same table)."""
     cases = []
     for robot in robots:
-        delta = (
+        max_joint_velocity = (
             base.max_joint_velocity if base.max_joint_velocity is not None else tuning_defaults(robot).get("max_joint_velocity")
         )
         cases += [
-            replace(base, robot=robot, method=method, objective=objective, max_joint_velocity=delta)
+            replace(base, robot=robot, method=method, objective=objective, max_joint_velocity=max_joint_velocity)
             for objective in objectives
             for method in methods
         ]

@@ -140,23 +140,25 @@ def tune(
 
     outcome = run_ga(evaluate, bounds, chosen, problem.bound, progress)
     parameters: dict[str, Any] = {p: float(v) for p, v in zip(names, outcome.values, strict=True)}
-    delta = float(chosen.max_joint_velocity or 0.0)
+    max_joint_velocity = float(chosen.max_joint_velocity or 0.0)  # resolved: the argument or the robot's default
     warnings: list[str] = []
     outside_peak = outside_range = None
     if isinstance(problem, StaticObjective):
         outside_peak, outside_range = problem.outside_peak(parameters)
-        if outside_peak > delta:
+        if outside_peak > max_joint_velocity:
             warnings.append(
                 f"above the σ range, at σ in ({outside_range[0]:g}, {outside_range[1]:.3g}], these parameters reach ‖q̇*‖ = "
-                f"{outside_peak:.3g} rad/s > Δ = {delta:g}: widen --sigma-range (docs/tuning.md)"
+                f"{outside_peak:.3g} rad/s > Δ = {max_joint_velocity:g}: widen --sigma-range (docs/tuning.md)"
             )
-    if outcome.objective <= 1e-9 * problem.bound and outcome.peak_joint_velocity <= delta:
+    if outcome.objective <= 1e-9 * problem.bound and outcome.peak_joint_velocity <= max_joint_velocity:
         warnings.append(
             "the objective is ~0: these candidates damp nothing and still meet Δ, so every such parameter set is "
             "optimal and these values are one of them (no damping is needed here)"
         )
-    if outcome.peak_joint_velocity > delta:
-        warnings.append(f"no candidate met ‖q̇*‖ ≤ Δ = {delta:g} rad/s; the best reaches {outcome.peak_joint_velocity:.4g}")
+    if outcome.peak_joint_velocity > max_joint_velocity:
+        warnings.append(
+            f"no candidate met ‖q̇*‖ ≤ Δ = {max_joint_velocity:g} rad/s; the best reaches {outcome.peak_joint_velocity:.4g}"
+        )
     if chosen.method == "cdls":
         parameters["cdls_scope"] = chosen.cdls_scope
     return TuneResult(
@@ -166,8 +168,8 @@ def tune(
         objective=outcome.objective,
         objective_label=problem.label,
         peak_joint_velocity=outcome.peak_joint_velocity,
-        max_joint_velocity=delta,
-        constraint_margin=delta - outcome.peak_joint_velocity,
+        max_joint_velocity=max_joint_velocity,
+        constraint_margin=max_joint_velocity - outcome.peak_joint_velocity,
         outside_peak=outside_peak,
         outside_range=outside_range,
         generations=outcome.generations,
