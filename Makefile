@@ -21,7 +21,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	touch $(STAMP)
 
 # The closed loop as separate processes over DDS (ik_node, sim_arm, twist_player), recorded to runs/*.mcap and
-# summarised; runs/latest.mcap points at the newest recording, for steps appended after it.
+# reviewed (summary, figures in runs/<recording>_review/); runs/latest.mcap points at the newest recording.
 demo: venv
 	$(BIN)/gdls-demo --trajectory irb2000_1
 
