@@ -71,6 +71,8 @@ def test_same_seed_gives_identical_yaml_values(tmp_path):
     [
         (["--max-joint-velocity", "0"], "max_joint_velocity"),
         (["--max-joint-velocity", "-0.5"], "max_joint_velocity"),
+        (["--max-joint-velocity", "0", "--sigma-range", "auto"], "max_joint_velocity"),
+        (["--max-joint-velocity", "-0.5", "--sigma-range", "auto"], "max_joint_velocity"),
         (["--sigma-range", "0.07", "0"], "sigma_range"),
         (["--sigma-range", "0.1"], "sigma-range"),
         (["--robot", "no_such_robot"], "unknown robot"),

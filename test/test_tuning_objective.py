@@ -153,24 +153,28 @@ def test_outside_peak_sees_what_the_paper_range_misses(irb):
     assert low == pytest.approx(0.07) and high > 4 * 0.2 / 0.8
 
 
-def test_settings_reject_bad_values(irb):
-    for bad in (
-        {"max_joint_velocity": 0.0},
-        {"max_joint_velocity": -1.0},
-        {"sigma_range": (0.07, 0.0)},
-        {"sigma_range": (-0.1, 0.07)},
-        {"method": "pinv"},
-        {"bits": 1},
-        {"bounds": {"epsilon": (0.0, 0.1)}},
-        {"bounds": {"lambda_max": (0.5, 0.1)}},
-        {"configuration": (0.0, 0.0)},
-        {"twists": ((1.0, 2.0),)},
-        {"max_linear_speed": 0.0, "max_angular_speed": 0.0},
-        {"mutation_probability": (0.1,)},
-        {"elitism": 300},
+@pytest.mark.parametrize("sigma_range", [(0.0, 0.07), "auto"])
+def test_settings_reject_bad_values(irb, sigma_range):
+    """Validation comes first, also before the auto σ range, which divides by Δ and builds an objective."""
+    for bad, message in (
+        ({"max_joint_velocity": 0.0}, "max_joint_velocity"),
+        ({"max_joint_velocity": -1.0}, "max_joint_velocity"),
+        ({"sigma_sweep": "some"}, "sigma_sweep"),
+        ({"method": "pinv"}, "method"),
+        ({"bits": 1}, "bits"),
+        ({"bounds": {"epsilon": (0.0, 0.1)}}, "epsilon bounds"),
+        ({"bounds": {"lambda_max": (0.5, 0.1)}}, "lambda_max bounds"),
+        ({"configuration": (0.0, 0.0)}, "configuration"),
+        ({"twists": ((1.0, 2.0),)}, "twist"),
+        ({"max_linear_speed": 0.0, "max_angular_speed": 0.0}, "max_linear_speed"),
+        ({"mutation_probability": (0.1,)}, "mutation_probability"),
+        ({"elitism": 300}, "elitism"),
     ):
-        with pytest.raises(InvalidParameterError):
-            TuneSettings(**bad).resolve(irb)
+        with pytest.raises(InvalidParameterError, match=message):
+            TuneSettings(**{"sigma_range": sigma_range, **bad}).resolve(irb)
+    for bad_range in ((0.07, 0.0), (-0.1, 0.07)):
+        with pytest.raises(InvalidParameterError, match="sigma_range"):
+            TuneSettings(sigma_range=bad_range).resolve(irb)
 
 
 def test_trajectory_objective_rejects_another_robots_trajectory(irb):

@@ -127,7 +127,7 @@ class StaticObjective:
     """Eq. 11–12 over a σ grid at one configuration, for every candidate at once (see the module docstring)."""
 
     def __init__(self, robot: Robot, settings: TuneSettings) -> None:
-        if settings.configuration is None or settings.max_joint_velocity is None:
+        if settings.configuration is None or settings.max_joint_velocity is None or isinstance(settings.sigma_range, str):
             raise InvalidParameterError("StaticObjective needs resolved settings (TuneSettings.resolve)")
         self.method = settings.method
         self.parameters = searched_parameters(settings.method)
@@ -332,8 +332,11 @@ def auto_sigma_range(robot: Robot, settings: TuneSettings) -> tuple[float, float
     has ε ≈ 1.2·σ_Δ (docs/tuning.md), and its Gaussian is below e⁻⁹ at 4·σ_Δ: the objective then sees all
     the error the damping causes.
     """
+    max_joint_velocity = settings.max_joint_velocity
+    if max_joint_velocity is None or not max_joint_velocity > 0.0:  # validated settings only: σ_Δ divides by Δ
+        raise InvalidParameterError(f"sigma_range 'auto' needs max_joint_velocity > 0, got {max_joint_velocity}")
     probe = StaticObjective(robot, replace(settings, sigma_range=(0.0, 1.0), sigma_points=3, sigma_sweep=_probe_sweep(settings)))
-    reach = np.linalg.norm(probe.components[:, probe.swept], axis=1).max() / float(settings.max_joint_velocity or 1.0)
+    reach = np.linalg.norm(probe.components[:, probe.swept], axis=1).max() / max_joint_velocity
     if not reach > 0.0:
         raise InvalidParameterError("sigma_range 'auto': the twists have no component along the swept directions")
     return 0.0, float(AUTO_SIGMA_REACH * reach)

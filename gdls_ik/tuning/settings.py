@@ -161,15 +161,16 @@ class TuneSettings:
             bounds={**DEFAULT_BOUNDS, **self.bounds},
             parents_mating=self.parents_mating or max(2, self.population // 2),
         )
+        resolved.validate(robot)  # first: the auto range below divides by Δ and builds an objective from the rest
         if resolved.objective == "static" and resolved.sigma_range == "auto":
             from gdls_ik.tuning.objective import auto_sigma_range  # objective builds on this module
 
             resolved = replace(resolved, sigma_range=auto_sigma_range(robot, resolved))
-        resolved.validate(robot)
         return resolved
 
     def validate(self, robot: Robot) -> None:
-        """Raise InvalidParameterError on the first bad value (call on resolved settings)."""
+        """Raise InvalidParameterError on the first bad value (call on resolved settings; ``sigma_range`` may
+        still be ``"auto"``)."""
         searched_parameters(self.method)
         _choice("objective", self.objective, OBJECTIVES)
         _choice("reduce", self.reduce, REDUCTIONS)
@@ -178,7 +179,7 @@ class TuneSettings:
         _choice("cdls_scope", self.cdls_scope, CDLS_SCOPES)
         _choice("coding", self.coding, CODINGS)
         _positive("max_joint_velocity", self.max_joint_velocity)
-        if self.sigma_range != "auto" or self.objective == "static":
+        if self.sigma_range != "auto":  # 'auto' is resolved after validation, from valid settings
             if isinstance(self.sigma_range, str) or len(self.sigma_range) != 2:
                 raise InvalidParameterError(f"sigma_range must be two numbers or 'auto', got {self.sigma_range!r}")
             lo, hi = self.sigma_range
