@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -100,7 +99,7 @@ def test_bad_input_exits_2_with_one_line_and_leaves_the_file(tmp_path, capsys, a
 
 
 @pytest.mark.parametrize("kind", ["robot model", "not yaml", "missing folder", "a folder"])
-def test_unusable_output_exits_2_before_tuning(tmp_path, capsys, kind):
+def test_unusable_output_exits_2_before_tuning(tmp_path, capsys, monkeypatch, kind):
     out = tmp_path / "target.yaml"
     content = None
     if kind == "robot model":
@@ -113,9 +112,15 @@ def test_unusable_output_exits_2_before_tuning(tmp_path, capsys, kind):
         out.mkdir()
     if content is not None:
         out.write_text(content)
-    start = time.perf_counter()
-    code = main(["--robot", "irb2000", "--out", str(out), "--quiet"])  # the full default GA, were it to run
-    assert code == 2 and time.perf_counter() - start < 1.0  # refused before the tune
+    tunes: list[object] = []
+
+    def no_tune(*args: object, **kwargs: object) -> None:
+        tunes.append(args)
+        raise AssertionError("the tune ran before the output was checked")  # not a GdlsIkError: main lets it through
+
+    monkeypatch.setattr("gdls_ik.tuning.cli.tune", no_tune)
+    code = main(["--robot", "irb2000", "--out", str(out), "--quiet"])
+    assert code == 2 and tunes == []  # refused before the tune
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     if content is not None:
         assert out.read_text() == content
