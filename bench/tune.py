@@ -21,41 +21,25 @@ import statistics
 import time
 
 import numpy as np
-import pygad
 
 from gdls_ik.tuning import TuneResult, tune
+from gdls_ik.tuning.ga import build_ga, decode
+from gdls_ik.tuning.settings import searched_parameters
 
 
-def pygad_overhead(result: TuneResult, population_genes: int, kind: str) -> float:
-    """Seconds pygad takes for ``result``'s generations when the fitness costs nothing (``constant`` or ``sphere``)."""
+def pygad_overhead(result: TuneResult, kind: str) -> float:
+    """Seconds the tuner's GA (:func:`build_ga`, ``result``'s settings and generations) takes when the fitness costs
+    nothing (``constant`` or ``sphere``)."""
     s = result.settings
-    bits = s.bits
-    weights = 2.0 ** np.arange(bits - 1, -1, -1) / (2.0**bits - 1.0)
+    unit = np.array([[0.0, 1.0]] * len(searched_parameters(s.method)))
 
-    def free(ga: pygad.GA, solutions: np.ndarray, indices: object) -> np.ndarray:
+    def free(ga: object, solutions: np.ndarray, indices: object) -> np.ndarray:
         if kind == "constant":
             return np.ones(len(solutions))
-        x = np.asarray(solutions).reshape(len(solutions), -1, bits) @ weights  # decoded to [0, 1]
+        x = decode(np.asarray(solutions), unit, s.bits, s.coding)  # the tuner's decoding, onto [0, 1]
         return 1.0 / (1.0 + np.square(x - 0.3).sum(axis=1))
 
-    ga = pygad.GA(
-        num_generations=result.generations,
-        num_parents_mating=s.parents_mating,
-        sol_per_pop=s.population,
-        num_genes=population_genes,
-        fitness_func=free,
-        fitness_batch_size=s.population,
-        gene_space=[0, 1],
-        gene_type=int,
-        parent_selection_type="rws",
-        crossover_type=s.crossover_type,
-        crossover_probability=s.crossover_probability,
-        mutation_type="adaptive",
-        mutation_probability=list(s.mutation_probability),
-        keep_elitism=s.elitism,
-        random_seed=s.seed,
-        suppress_warnings=True,
-    )
+    ga = build_ga(s, len(unit) * s.bits, free, generations=result.generations)
     start = time.perf_counter()
     ga.run()
     return time.perf_counter() - start
@@ -75,9 +59,8 @@ def main() -> None:
         start = time.perf_counter()
         result = tune(args.robot, **options)
         wall = time.perf_counter() - start  # includes loading the robot and building the objective
-        genes = result.settings.bits * len([p for p in result.parameters if p != "cdls_scope"])
-        constant = pygad_overhead(result, genes, "constant")
-        overhead = pygad_overhead(result, genes, "sphere")
+        constant = pygad_overhead(result, "constant")
+        overhead = pygad_overhead(result, "sphere")
         tunes.append(wall)
         overheads.append(overhead)
         rows.append((wall, constant, overhead, wall / overhead, result.generations, result.evaluations))

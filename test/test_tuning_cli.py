@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from gdls_ik.resolver import CDLS_SCOPES
 from gdls_ik.robot import config_dir
 from gdls_ik.tuning.cli import main
 from gdls_ik.tuning.params_file import read_provenance
@@ -31,6 +32,15 @@ def test_help_lists_the_options(capsys):
     text = capsys.readouterr().out
     for flag in ("--max-joint-velocity", "--sigma-range", "--objective", "--trajectory", "--bits", "--seed", "--out", "--table"):
         assert flag in text
+
+
+def test_cdls_scope_choices_are_the_resolvers(tmp_path, capsys):
+    assert main(["--method", "cdls", "--cdls-scope", "singular", "--dry-run", *SMALL]) == 0
+    assert "cdls_scope = singular" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["--cdls-scope", "largest", "--dry-run", *SMALL])
+    err = capsys.readouterr().err
+    assert "invalid choice: 'largest'" in err and all(f"'{scope}'" in err for scope in CDLS_SCOPES)
 
 
 def test_a_tune_writes_the_node_keys_and_provenance(tmp_path, capsys):

@@ -9,10 +9,11 @@ import pytest
 
 from gdls_ik import Resolver, load_robot
 from gdls_ik.exceptions import InvalidParameterError
+from gdls_ik.methods import METHODS
 from gdls_ik.rollout import rollout
 from gdls_ik.trajectory import load_trajectory
 from gdls_ik.tuning.objective import Evaluation, StaticObjective, TrajectoryObjective, penalised, refined_peak
-from gdls_ik.tuning.settings import TuneSettings
+from gdls_ik.tuning.settings import DEFAULT_BOUNDS, GENE_PARAMETERS, TUNABLE, TuneSettings, searched_parameters
 
 
 @pytest.fixture(scope="module")
@@ -198,3 +199,11 @@ def test_trajectory_objective_batch_equals_single_rollouts_and_the_metrics(irb):
     # Little damping lets pinv's spike through; more damping trades it for tracking error (eq. 10's trade-off).
     assert result.peak_joint_velocity[0] > 0.8 > result.peak_joint_velocity[2]
     assert result.objective[0] < result.objective[2]
+
+
+def test_the_genes_are_the_methods_numeric_parameters():
+    """The tuner's parameter names come from the method registry: a method's genes are its numeric parameters."""
+    assert set(DEFAULT_BOUNDS) == set(GENE_PARAMETERS) == {"lambda_max", "epsilon", "gamma_max"}
+    assert tuple(name for name, m in METHODS.items() if name != "pinv") == TUNABLE
+    for name in TUNABLE:
+        assert searched_parameters(name) == tuple(p for p in METHODS[name].parameters if p != "cdls_scope")

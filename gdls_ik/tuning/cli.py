@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.resolver import CDLS_SCOPES
 from gdls_ik.robot import load_robot
 from gdls_ik.tuning.params_file import ParamsFileError, atomic_write, check_writable, write_parameters
 from gdls_ik.tuning.progress import ProgressBar
@@ -82,7 +83,7 @@ def _parser() -> _Parser:
     problem.add_argument("--max-linear-speed", type=float, metavar="V", help="m/s (default: the robot's, config/tuning.yaml)")
     problem.add_argument("--max-angular-speed", type=float, metavar="W", help="rad/s (default: the robot's)")
     problem.add_argument("--trajectory", action="append", metavar="NAME", help="trajectory objective: name or YAML (repeatable)")
-    problem.add_argument("--cdls-scope", choices=("smallest", "singular", "all"), default=d.cdls_scope, help="cdls variant")
+    problem.add_argument("--cdls-scope", choices=CDLS_SCOPES, default=d.cdls_scope, help="cdls variant (default smallest)")
     ga = p.add_argument_group("genetic algorithm (Table 1)")
     for name, (low, high) in DEFAULT_BOUNDS.items():
         flag = "--" + name.replace("_", "-") + "-bounds"

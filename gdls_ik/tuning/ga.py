@@ -26,6 +26,8 @@ from gdls_ik.tuning.settings import TuneSettings
 Array = NDArray[np.float64]
 #: ``evaluate(values (B, k)) -> Evaluation``: the objective on decoded parameters, one row per candidate.
 Evaluate = Callable[[Array], Evaluation]
+#: pygad's batched fitness: ``fitness(ga, genes (B, k·bits), indices) -> (B,)``, positive, larger is better.
+BatchFitness = Callable[[pygad.GA, NDArray[np.integer], object], Array]
 #: ``progress(generation, generations, best objective, best peak ‖q̇‖)`` after each generation.
 Progress = Callable[[int, int, float, float], None]
 
@@ -100,6 +102,39 @@ class _Fitness:
         return np.array([1.0 / (self.cache[k][0] + self.tiny) for k in keys])
 
 
+def build_ga(
+    settings: TuneSettings,
+    genes: int,
+    fitness: BatchFitness,
+    generations: int | None = None,
+    on_generation: Callable[[pygad.GA], str | None] | None = None,
+) -> pygad.GA:
+    """The GA of Table 1 on ``genes`` binary genes (settings resolved); ``generations`` overrides the cap.
+
+    The one place the GA is configured: :func:`run_ga` runs it, and ``bench/tune.py`` runs it with a zero-cost
+    fitness as the tuner's baseline, so the two cannot drift apart.
+    """
+    return pygad.GA(
+        num_generations=settings.generations if generations is None else generations,
+        num_parents_mating=settings.parents_mating,
+        sol_per_pop=settings.population,
+        num_genes=genes,
+        fitness_func=fitness,
+        fitness_batch_size=settings.population,
+        gene_space=[0, 1],
+        gene_type=int,
+        parent_selection_type="rws",
+        crossover_type=settings.crossover_type,
+        crossover_probability=settings.crossover_probability,
+        mutation_type="adaptive",
+        mutation_probability=list(settings.mutation_probability),
+        keep_elitism=settings.elitism,
+        on_generation=on_generation,
+        random_seed=settings.seed,
+        suppress_warnings=True,
+    )
+
+
 def run_ga(
     evaluate: Evaluate, bounds: Array, settings: TuneSettings, bound: float, progress: Progress | None = None
 ) -> GaOutcome:
@@ -122,25 +157,7 @@ def run_ga(
                 return "stop"
         return None
 
-    ga = pygad.GA(
-        num_generations=settings.generations,
-        num_parents_mating=settings.parents_mating,
-        sol_per_pop=settings.population,
-        num_genes=len(bounds) * settings.bits,
-        fitness_func=fitness,
-        fitness_batch_size=settings.population,
-        gene_space=[0, 1],
-        gene_type=int,
-        parent_selection_type="rws",
-        crossover_type=settings.crossover_type,
-        crossover_probability=settings.crossover_probability,
-        mutation_type="adaptive",
-        mutation_probability=list(settings.mutation_probability),
-        keep_elitism=settings.elitism,
-        on_generation=on_generation,
-        random_seed=settings.seed,
-        suppress_warnings=True,
-    )
+    ga = build_ga(settings, len(bounds) * settings.bits, fitness, on_generation=on_generation)
     start = time.perf_counter()
     ga.run()
     seconds = time.perf_counter() - start

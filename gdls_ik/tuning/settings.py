@@ -16,6 +16,7 @@ import yaml
 from gdls_ik.exceptions import InvalidParameterError
 from gdls_ik.methods import METHODS
 from gdls_ik.resolver import CDLS_SCOPES
+from gdls_ik.resolver import DEFAULTS as RESOLVER_DEFAULTS
 from gdls_ik.robot import Robot, config_dir
 from gdls_ik.trajectory import builtin_trajectories, load_trajectory
 
@@ -26,12 +27,14 @@ REDUCTIONS = ("integral", "mean", "max")
 SIGMA_SWEEPS = ("smallest", "singular", "all")
 #: How the set of end-effector twists Ẋ is built from the speed caps (static objective).
 TWIST_SETS = ("worst", "axes", "sphere")
-#: The methods the tuner can tune: every method with a parameter.
-TUNABLE = tuple(name for name, m in METHODS.items() if m.parameters and set(m.parameters) - {"cdls_scope"})
+#: Numeric parameters the GA searches, in gene order: every method's numeric parameters (cdls_scope is a choice).
+GENE_PARAMETERS = tuple(
+    dict.fromkeys(p for m in METHODS.values() for p in m.parameters if isinstance(RESOLVER_DEFAULTS[p], float))
+)
+#: The methods the tuner can tune: every method with a numeric parameter.
+TUNABLE = tuple(name for name, m in METHODS.items() if set(m.parameters) & set(GENE_PARAMETERS))
 #: How a parameter's bits read as an integer.
 CODINGS = ("gray", "binary")
-#: Numeric parameters the GA searches, in gene order.
-GENE_PARAMETERS = ("lambda_max", "epsilon", "gamma_max")
 
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
     "lambda_max": (0.0, 1.0),
