@@ -10,8 +10,8 @@ from scipy.optimize import differential_evolution
 
 from gdls_ik import load_robot
 from gdls_ik.tuning import TuneSettings, tune
-from gdls_ik.tuning.ga import decode
-from gdls_ik.tuning.objective import make_objective, penalised
+from gdls_ik.tuning.ga import _Fitness, decode, run_ga
+from gdls_ik.tuning.objective import Evaluation, make_objective, penalised
 
 
 def _score(result):
@@ -138,3 +138,37 @@ def test_infeasible_problem_reports_a_negative_margin():
     result = tune("irb2000", settings=settings)
     assert not result.feasible and result.constraint_margin < 0
     assert any("no candidate met" in w for w in result.warnings)
+
+
+def _trap(values: np.ndarray) -> Evaluation:
+    """A 1-D problem on x ∈ [0, 1] shaped like the trajectory objective's old failure (Δ = 1): x ≥ 0.5 is feasible
+    and scores 3.83 + (x − 0.5); x < 0.5 scores 1.0 and breaks Δ by at most 5 %. With the old offset of 1.32
+    (the IRB 2000 trajectory tune's reference-speed "bound") an infeasible candidate scores at most
+    1.0 + 1.32·(1 + 10·0.05) = 2.98 < 3.83."""
+    x = values[:, 0]
+    infeasible = x < 0.5
+    objective = np.where(infeasible, 1.0, 3.83 + (x - 0.5))
+    peak = np.where(infeasible, 1.0 + 0.1 * (0.5 - x), 0.9)
+    return Evaluation(objective, peak)
+
+
+TRAP_SETTINGS = TuneSettings(max_joint_velocity=1.0, population=40, parents_mating=20, generations=30, saturate=10, seed=2)
+
+
+def test_feasibility_first_even_where_the_bound_is_too_low():
+    bound, x = 1.32, np.linspace(0.0, 1.0, 101)[:, None]
+    trap = _trap(x)
+    feasible = trap.peak_joint_velocity <= 1.0
+    old = penalised(trap, 1.0, bound, 10.0)
+    assert old[~feasible].max() < old[feasible].min()  # the old ranking: every infeasible candidate first
+    # The GA's fitness (what roulette selection and elitism see) puts every feasible candidate first ...
+    fitness = _Fitness(_trap, np.array([[0.0, 1.0]]), TRAP_SETTINGS, 1.0, bound)
+    genes = np.array([[(k >> (15 - b)) & 1 for b in range(16)] for k in np.linspace(0, 2**16 - 1, 64).astype(int)])
+    scored = fitness(None, genes, None)
+    ok = _trap(decode(genes, fitness.bounds, 16, "gray")).peak_joint_velocity <= 1.0
+    assert ok.any() and (~ok).any() and scored[ok].min() > scored[~ok].max()
+    assert fitness.best is not None and fitness.best[0][0] is False  # ... and so does the best kept
+    # ... and the run ends on the feasible optimum, x = 0.5, not in the cheap infeasible half.
+    outcome = run_ga(_trap, np.array([[0.0, 1.0]]), TRAP_SETTINGS, bound)
+    assert outcome.peak_joint_velocity <= 1.0 and outcome.values[0] == pytest.approx(0.5, abs=0.01)
+    assert outcome.objective == pytest.approx(3.83, abs=0.01) and outcome.score == outcome.objective

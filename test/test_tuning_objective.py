@@ -12,7 +12,7 @@ from gdls_ik.exceptions import InvalidParameterError
 from gdls_ik.methods import METHODS
 from gdls_ik.rollout import rollout
 from gdls_ik.trajectory import load_trajectory
-from gdls_ik.tuning.objective import Evaluation, StaticObjective, TrajectoryObjective, penalised, refined_peak
+from gdls_ik.tuning.objective import Evaluation, StaticObjective, TrajectoryObjective, penalised, penalty_offset, refined_peak
 from gdls_ik.tuning.settings import DEFAULT_BOUNDS, GENE_PARAMETERS, TUNABLE, TuneSettings, searched_parameters
 
 
@@ -119,6 +119,15 @@ def test_the_penalty_puts_every_feasible_candidate_before_every_infeasible_one()
     assert scores[3] == np.inf
 
 
+def test_the_penalty_offset_is_the_bound_or_the_largest_feasible_objective():
+    evaluation = Evaluation(np.array([0.5, 3.0, 9.0, np.nan]), np.array([0.7, 0.8, 0.9, 0.1]))
+    assert penalty_offset(evaluation, 0.8, bound=1.0) == 3.0  # the infeasible 9.0 and the NaN do not count
+    assert penalty_offset(evaluation, 0.8, bound=4.0) == 4.0
+    assert penalty_offset(evaluation, 0.5, bound=1.0) == 1.0  # nothing feasible
+    scores = penalised(evaluation, 0.8, penalty_offset(evaluation, 0.8, bound=1.0), 10.0)
+    assert scores[2] > scores[1] > scores[0]
+
+
 def test_the_bound_is_above_any_candidate_objective(irb, rng):
     objective = StaticObjective(irb, TuneSettings(method="gdls", twist_set="axes").resolve(irb))
     result = objective.evaluate(_candidates(rng, objective.parameters, 500))
@@ -207,3 +216,16 @@ def test_the_genes_are_the_methods_numeric_parameters():
     assert tuple(name for name, m in METHODS.items() if name != "pinv") == TUNABLE
     for name in TUNABLE:
         assert searched_parameters(name) == tuple(p for p in METHODS[name].parameters if p != "cdls_scope")
+
+
+def test_trajectory_bound_is_the_fully_damped_objective(irb, rng):
+    """The bound is ė_x of an arm that stays at q0 (the whole CLIK twist, K·e included): on the IRB 2000's two
+    trajectories it is above every candidate sampled, and above the feasible optimum (3.83), which the old
+    offset from the reference speed alone (1.32) was not."""
+    settings = TuneSettings(method="gdls", objective="trajectory").resolve(irb)
+    objective = TrajectoryObjective(irb, settings)
+    damped = TrajectoryObjective(irb, replace(settings, method="dls")).evaluate({"lambda_max": np.array([1e6])})
+    assert objective.bound == pytest.approx(damped.objective[0], rel=1e-8)
+    assert damped.peak_joint_velocity[0] < 1e-6
+    result = objective.evaluate(_candidates(rng, objective.parameters, 40))
+    assert result.objective.max() <= objective.bound and objective.bound > 3.83

@@ -5,9 +5,11 @@ binary into an integer k, decoded to ``low + k/(2^bits − 1)·(high − low)``.
 one bit flip apart; in plain binary 0.125 → 0.1127 on [0, 1] flips 8 of 16 bits at once (a Hamming cliff),
 where a converged population can stall.
 Roulette selection (``rws``) needs positive fitness that grows as the penalised objective F falls: fitness =
-1/(F + tiny). The whole population goes to the objective in one call (``fitness_batch_size``); genomes already
-scored are looked up, not re-evaluated (pygad's adaptive mutation scores offspring before mutating them, and
-a converging population repeats itself). The best candidate ever scored is kept, whatever pygad does with it.
+1/(F + tiny), with F's offset kept above every feasible objective seen, so any feasible candidate is fitter
+than any infeasible one (feasibility first, as in Deb's rule). The whole population goes to the objective in
+one call (``fitness_batch_size``); genomes already scored are looked up, not re-evaluated (pygad's adaptive
+mutation scores offspring before mutating them, and a converging population repeats itself). The best
+candidate ever scored is kept, whatever pygad does with it.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 import pygad
 from numpy.typing import NDArray
 
-from gdls_ik.tuning.objective import Evaluation, penalised
+from gdls_ik.tuning.objective import Evaluation, feasible, penalised, penalty_offset
 from gdls_ik.tuning.settings import TuneSettings
 
 Array = NDArray[np.float64]
@@ -50,7 +52,7 @@ class GaOutcome:
     Attributes:
         values: ``(k,)`` its decoded parameters.
         objective, peak_joint_velocity: its scores.
-        score: its penalised objective.
+        score: its penalised objective (offset: the objective's bound).
         generations: generations run (the stop criterion may end the run early).
         evaluations: distinct genomes scored.
         seconds: wall time of the run.
@@ -66,7 +68,13 @@ class GaOutcome:
 
 
 class _Fitness:
-    """pygad's batched fitness: decode, look up or score, track the best."""
+    """pygad's batched fitness: decode, look up or score, track the best.
+
+    Feasibility first: the penalty's offset is the objective's bound, raised to the largest feasible objective
+    seen so far (:func:`penalty_offset`), so in every call every feasible candidate is fitter than every
+    infeasible one, whether or not the bound holds. The best ever scored is ranked the same way, feasible
+    first, then by the penalised objective with the objective's own (constant) bound, comparable across calls.
+    """
 
     def __init__(
         self, evaluate: Evaluate, bounds: Array, settings: TuneSettings, max_joint_velocity: float, bound: float
@@ -77,10 +85,12 @@ class _Fitness:
         self.coding = settings.coding
         self.max_joint_velocity = max_joint_velocity
         self.bound = bound
+        self.offset = bound
         self.penalty = settings.penalty
         self.tiny = 1e-12 * max(bound, 1e-300)
-        self.cache: dict[bytes, tuple[float, float, float]] = {}  # genome → (score, objective, peak)
-        self.best: tuple[float, float, float, bytes] | None = None
+        self.cache: dict[bytes, tuple[float, float]] = {}  # genome → (objective, peak)
+        #: (rank, objective, peak) of the best candidate; rank = (infeasible, penalised objective).
+        self.best: tuple[tuple[bool, float], float, float] | None = None
         self.best_values: Array | None = None
 
     def __call__(self, ga: pygad.GA, solutions: NDArray[np.integer], indices: object) -> Array:
@@ -92,14 +102,18 @@ class _Fitness:
             rows = np.asarray(solutions)[[position[k] for k in missing]]
             values = decode(rows, self.bounds, self.bits, self.coding)
             result = self.evaluate(values)
+            self.offset = max(self.offset, penalty_offset(result, self.max_joint_velocity, self.bound))
             scores = penalised(result, self.max_joint_velocity, self.bound, self.penalty)
+            ok = feasible(result, self.max_joint_velocity)
             for i, key in enumerate(missing):
-                entry = (float(scores[i]), float(result.objective[i]), float(result.peak_joint_velocity[i]))
-                self.cache[key] = entry
-                if self.best is None or entry[0] < self.best[0]:
-                    self.best = (*entry, key)
+                self.cache[key] = (float(result.objective[i]), float(result.peak_joint_velocity[i]))
+                rank = (not ok[i], float(scores[i]))
+                if self.best is None or rank < self.best[0]:
+                    self.best = (rank, *self.cache[key])
                     self.best_values = values[i].copy()
-        return np.array([1.0 / (self.cache[k][0] + self.tiny) for k in keys])
+        known = np.array([self.cache[k] for k in keys])
+        scores = penalised(Evaluation(known[:, 0], known[:, 1]), self.max_joint_velocity, self.offset, self.penalty)
+        return 1.0 / (scores + self.tiny)
 
 
 def build_ga(
@@ -142,18 +156,19 @@ def run_ga(
     assert settings.max_joint_velocity is not None and settings.parents_mating is not None
     fitness = _Fitness(evaluate, bounds, settings, settings.max_joint_velocity, bound)
 
-    history: list[float] = []
+    history: list[tuple[bool, float]] = []
 
     def on_generation(ga: pygad.GA) -> str | None:
         assert fitness.best is not None
         if progress is not None:
             progress(ga.generations_completed, settings.generations, fitness.best[1], fitness.best[2])
         # Stop criterion: the best penalised objective improved by less than `tolerance` (relative) over the
-        # last `saturate` generations. pygad's own saturate_N needs the best fitness to be exactly equal.
+        # last `saturate` generations, and the best did not become feasible meanwhile (its score may rise then).
+        # pygad's own saturate_N needs the best fitness to be exactly equal.
         history.append(fitness.best[0])
         if len(history) > settings.saturate:
-            before = history[-1 - settings.saturate]
-            if before - history[-1] <= settings.tolerance * abs(before):
+            (was_infeasible, before), (infeasible, now) = history[-1 - settings.saturate], history[-1]
+            if was_infeasible == infeasible and before - now <= settings.tolerance * abs(before):
                 return "stop"
         return None
 
@@ -162,5 +177,5 @@ def run_ga(
     ga.run()
     seconds = time.perf_counter() - start
     assert fitness.best is not None and fitness.best_values is not None
-    score, objective, peak, _ = fitness.best
+    (_, score), objective, peak = fitness.best
     return GaOutcome(fitness.best_values, objective, peak, score, ga.generations_completed, len(fitness.cache), seconds)

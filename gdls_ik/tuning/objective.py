@@ -17,7 +17,8 @@ both, refined between grid points by a parabola through the largest sample and i
 of one or more trajectories, the peak ‖q̇‖ of any step against Δ.
 
 Both return an :class:`Evaluation` per candidate; :func:`penalised` folds the constraint in (section 5: the
-penalty technique).
+penalty technique), with an offset that puts every feasible candidate before every infeasible one
+(:func:`penalty_offset`).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from gdls_ik.methods import METHODS
 from gdls_ik.resolver import DEFAULTS, Resolver
 from gdls_ik.robot import Robot
 from gdls_ik.rollout import rollout
-from gdls_ik.trajectory import Trajectory, load_trajectory
+from gdls_ik.trajectory import Trajectory, command_twist, load_trajectory
 from gdls_ik.tuning.settings import AUTO_SIGMA_REACH, TuneSettings, searched_parameters
 from gdls_ik.tuning.twists import axis_twists, sphere_twists, worst_twists
 
@@ -62,7 +63,8 @@ class Objective(Protocol):
 
     parameters: tuple[str, ...]
     max_joint_velocity: float
-    #: An upper bound of the objective (everything fully damped): the penalty's offset.
+    #: The objective with everything fully damped: the penalty's smallest offset and the objective's scale. An upper
+    #: bound of every candidate's objective for the static objective; the GA does not rely on it (penalty_offset).
     bound: float
     #: What ``objective`` measures, for reports.
     label: str
@@ -70,17 +72,37 @@ class Objective(Protocol):
     def evaluate(self, values: Mapping[str, Array]) -> Evaluation: ...
 
 
+def feasible(evaluation: Evaluation, max_joint_velocity: float) -> NDArray[np.bool_]:
+    """Candidates that meet ‖q̇*‖ ≤ Δ with finite scores (a diverged rollout is not feasible)."""
+    peak, objective = evaluation.peak_joint_velocity, evaluation.objective
+    return (peak <= max_joint_velocity) & np.isfinite(peak) & np.isfinite(objective)
+
+
 def penalised(evaluation: Evaluation, max_joint_velocity: float, bound: float, penalty: float) -> Array:
     """Eq. 10 as one number to minimise: f when ‖q̇*‖ ≤ Δ, else f + bound·(1 + penalty·v), v = peak/Δ − 1.
 
-    ``bound`` is at least every feasible candidate's objective, so any feasible candidate beats any infeasible
-    one, and among infeasible ones the smaller violation wins.
+    With ``bound`` at least every feasible candidate's objective (:func:`penalty_offset`), any feasible
+    candidate scores below any infeasible one; among infeasible ones a unit of relative violation costs
+    bound·penalty.
     """
     peak, objective = evaluation.peak_joint_velocity, evaluation.objective
     violation = np.maximum(peak / max_joint_velocity - 1.0, 0.0)
     score = objective + np.where(violation > 0.0, bound * (1.0 + penalty * violation), 0.0)
     # NaN or inf anywhere (a rollout that diverged) ranks last.
     return np.where(np.isfinite(score) & np.isfinite(peak), score, np.inf)
+
+
+def penalty_offset(evaluation: Evaluation, max_joint_velocity: float, bound: float) -> float:
+    """The offset for :func:`penalised` that puts every feasible candidate of ``evaluation`` first: ``bound``, or
+    the largest feasible objective if that is larger.
+
+    ``bound`` (everything fully damped) is an upper bound of the static objective, but not of the closed loop's:
+    a lagging arm's CLIK twist can exceed the standing arm's. Taking the larger of the two makes feasibility
+    first hold whatever the objective (Deb's rule, mapped to a positive roulette fitness); for the static
+    objective the offset stays ``bound``.
+    """
+    ok = feasible(evaluation, max_joint_velocity)
+    return float(max(bound, evaluation.objective[ok].max())) if ok.any() else float(bound)
 
 
 def _reduce_weights(sigma: Array, reduce: str) -> Array:
@@ -288,7 +310,7 @@ class TrajectoryObjective:
         self.cdls_scope = settings.cdls_scope
         self.trajectories = [self._checked(load_trajectory(t), robot) for t in settings.trajectories]
         self.bound = float(
-            self._combine(np.array([self._reduce_steps(self._reference_speed(t), t.dt) for t in self.trajectories]))
+            self._combine(np.array([self._reduce_steps(self._standing_error(t), t.dt) for t in self.trajectories]))
         )
         self.label = {"integral": "Σ ∫‖ė_x‖dt", "mean": "mean ‖ė_x‖", "max": "max ‖ė_x‖"}[self.reduce] + " (eq. 8, rollouts)"
 
@@ -298,9 +320,11 @@ class TrajectoryObjective:
             raise InvalidParameterError(f"trajectory {trajectory.name} is for robot {trajectory.robot or '?'}, not {robot.name}")
         return trajectory
 
-    def _reference_speed(self, trajectory: Trajectory) -> Array:
-        reference = trajectory.reference(self.robot)
-        return np.linalg.norm(reference.at(np.arange(trajectory.steps) * trajectory.dt)[2], axis=-1)
+    def _standing_error(self, trajectory: Trajectory) -> Array:
+        """‖ė_x‖ per step with everything fully damped: the arm stays at q0 and ė_x is the whole CLIK twist."""
+        p_d, r_d, feed_forward = trajectory.reference(self.robot).at(np.arange(trajectory.steps) * trajectory.dt)
+        pose = np.broadcast_to(self.robot.forward(np.asarray(trajectory.q0, dtype=float)), (trajectory.steps, 4, 4))
+        return np.linalg.norm(command_twist(feed_forward, (p_d, r_d), pose, trajectory.gain), axis=-1)
 
     def _reduce_steps(self, norms: Array, dt: float) -> Array:
         if self.reduce == "integral":
