@@ -31,7 +31,7 @@ def run_metrics(result: Rollout, max_joint_velocity: float, lambda_max: list[flo
     """Metrics of each row of a rollout."""
     return [
         compute_metrics(
-            result.dt,
+            result.times,
             result.qdot[:, b],
             result.cartesian_error[:, b],
             result.position_error[:, b],

@@ -25,6 +25,26 @@ class StatusCode(IntEnum):
     INVALID_INPUT = 6  #: the last twist or joint state was rejected (NaN/inf/oversized/malformed)
 
 
+#: The codes of cycles where the resolver ran, so that the status' σ_i and λ_i are the cycle's own. STALE_COMMAND
+#: and NO_JOINT_STATE cycles ramp to zero and repeat the last σ and λ; an INVALID_INPUT cycle may have solved
+#: on the previous joint state, but its status does not say so, and it is not counted.
+SOLVED_CODES: tuple[StatusCode, ...] = (StatusCode.OK, StatusCode.DAMPING, StatusCode.VELOCITY_LIMITED, StatusCode.JOINT_LIMIT)
+
+
+def damping_threshold(lambda_max: float | None) -> float:
+    """The λ a cycle must exceed to count as damped: 10⁻³·λ_max, or 0 for a method without λ_max (None).
+
+    A Gaussian's far tail is never exactly 0, hence the relative floor; methods without λ_max (pinv, sdls)
+    report exactly 0 when they do not act.
+    """
+    return 1e-3 * float(lambda_max) if lambda_max is not None else 0.0
+
+
+def is_damped(damping: NDArray[np.float64], lambda_max: float | None) -> NDArray[np.bool_]:
+    """Whether max_i λ_i exceeds :func:`damping_threshold`, for λ ``(6,)`` (a 0-d array) or a stack ``(K, 6)``."""
+    return np.max(np.asarray(damping, dtype=float), axis=-1) > damping_threshold(lambda_max)
+
+
 #: Order of the fields in the status array: code, σ_min, ‖ė_x‖, ‖q̇‖, the velocity scale, λ_1..λ_6, σ_1..σ_6.
 STATUS_FIELDS: tuple[str, ...] = (
     "code",

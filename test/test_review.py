@@ -80,7 +80,9 @@ def test_review_recomputes_the_rollouts_numbers(tmp_path, irb):
     assert got.integral_cartesian_error == pytest.approx(expected.integral_cartesian_error, rel=1e-9)
     assert got.time_above_limit == pytest.approx(expected.time_above_limit, abs=1e-6)
     assert analysis.status_time["STALE_COMMAND"] == pytest.approx(0.5, abs=1e-6)
-    assert analysis.status_time["DAMPING"] == pytest.approx(expected.time_damped, abs=0.011)
+    # the stale cycles after the run report the last λ but are not counted as damped; the rest is the rollout's
+    assert got.time_damped == pytest.approx(expected.time_damped, abs=1e-6)
+    assert analysis.status_time["DAMPING"] == pytest.approx(got.time_damped, abs=1e-9)
     assert analysis.stale_events == [(pytest.approx(5.0, abs=1e-5), pytest.approx(0.5, abs=1e-6))]  # status 3 µs after
     assert analysis.command_gaps == []  # the twists stop at the end, they do not pause
     text = review.summary
@@ -103,6 +105,35 @@ def test_receive_jitter_moves_the_numbers_by_what_timing_explains(tmp_path, irb)
     assert abs(analysis.metrics.max_position_error_mm - expected.max_position_error_mm) <= 0.5
     assert analysis.metrics.peak_qdot_norm == pytest.approx(expected.peak_qdot_norm, rel=1e-12)
     assert analysis.metrics.integral_cartesian_error == pytest.approx(expected.integral_cartesian_error, rel=0.02)
+
+
+def test_on_uneven_steps_status_time_and_time_damped_agree(tmp_path, irb):
+    """Jittered receive times make every step a different length; the status's time and the metrics' integrals
+    weigh a cycle by the same hold time (until the next cycle), so time DAMPING is time damped exactly."""
+    path = record(tmp_path / "jitter.mcap", irb, jitter_ns=4_000_000, seed=5, stale_for=0.3)
+    (analysis,) = review_recording(path, draw_figures=False).analyses
+    steps = np.diff(analysis.trace.times)
+    assert steps.max() - steps.min() > 5e-3  # uneven indeed
+    assert analysis.metrics.time_damped > 1.0
+    assert analysis.status_time["DAMPING"] == pytest.approx(analysis.metrics.time_damped, rel=1e-12)
+    ok = analysis.status_time.get("OK", 0.0)
+    assert analysis.status_time["DAMPING"] + ok + analysis.status_time["STALE_COMMAND"] == pytest.approx(
+        analysis.trace.times[-1] - analysis.trace.times[0] + steps[-1], rel=1e-12
+    )  # the holds tile the run
+
+
+def test_stale_cycles_holding_a_damped_lambda_are_not_time_damped(tmp_path):
+    """The player stops in the damped phase: the stale cycles after it still report that λ, and do not count."""
+    trajectory, robot = load_trajectory("irb2000_1"), load_robot("irb2000")
+    result = rollout(robot, trajectory, [Resolver("gdls", lambda_max=0.09, epsilon=0.037)], steps=200)
+    assert result.damping[-1, 0].max() > 1e-3 * 0.09  # damped at the last step
+    path = record(tmp_path / "stopped.mcap", (trajectory, robot, result), stale_for=0.5)
+    (analysis,) = review_recording(path, draw_figures=False).analyses
+    stale = analysis.trace.times >= 2.0 - 1e-6
+    assert stale.sum() == 50 and np.all(analysis.trace.damping[stale].max(axis=-1) > 1e-3 * 0.09)
+    assert analysis.metrics.time_damped == pytest.approx(rollout_trace(result, 0).metrics(0.8).time_damped, abs=1e-6)
+    assert analysis.metrics.time_damped == pytest.approx(2.0, abs=1e-6)
+    assert analysis.status_time["DAMPING"] == pytest.approx(analysis.metrics.time_damped, abs=1e-9)
 
 
 WRITER = """

@@ -56,7 +56,7 @@ def test_per_step_numbers_are_the_resolvers_for_the_same_states(results, name):
             np.testing.assert_allclose(trace.orientation_error[:-1], orientation, atol=1e-12)
             # and the table row is the shared metric of those arrays
             expected = compute_metrics(
-                trajectory.dt,
+                result.rollout.times,
                 solution.qdot,
                 solution.cartesian_error,
                 trace.position_error,

@@ -89,7 +89,7 @@ def test_pinv_tracks_the_paper_trajectory_with_high_joint_speed_and_gdls_damps()
     robot = load_robot("irb2000")
     result = rollout(robot, trajectory, [Resolver("pinv"), Resolver("gdls", lambda_max=0.09, epsilon=0.037)])
     pinv = compute_metrics(
-        result.dt,
+        result.times,
         result.qdot[:, 0],
         result.cartesian_error[:, 0],
         result.position_error[:, 0],
@@ -98,7 +98,7 @@ def test_pinv_tracks_the_paper_trajectory_with_high_joint_speed_and_gdls_damps()
         0.8,
     )
     gdls = compute_metrics(
-        result.dt,
+        result.times,
         result.qdot[:, 1],
         result.cartesian_error[:, 1],
         result.position_error[:, 1],

@@ -24,18 +24,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gdls_ik.exceptions import GdlsIkError
-from gdls_ik.metrics import Metrics
+from gdls_ik.metrics import Metrics, hold_times
 from gdls_ik.resolver import Resolver
 from gdls_ik.review.recording import Recording, RecordingError
 from gdls_ik.robot import Robot
-from gdls_ik.status import STATUS_FIELDS, StatusCode
+from gdls_ik.status import SOLVED_CODES, STATUS_FIELDS, StatusCode
 from gdls_ik.study.trace import Trace
 from gdls_ik.study.tracking import cartesian_velocity_error, integrate_twists, pose_errors, singular_values
 from gdls_ik.trajectory import Trajectory, load_trajectory
 
 Array = NDArray[np.float64]
-#: Status codes of cycles where the resolver ran, so σ and λ are this cycle's.
-SOLVED = (StatusCode.OK, StatusCode.DAMPING, StatusCode.VELOCITY_LIMITED, StatusCode.JOINT_LIMIT)
 
 
 @dataclass(frozen=True)
@@ -59,11 +57,13 @@ class Analysis:
         parameters: the ik_node parameters in effect at start.
         trajectory: the player's trajectory, if the recording names a known one.
         trace: the run's series (None when neither status nor commands were recorded).
-        metrics: the study's metrics of ``trace`` with Δ = the recorded max_joint_velocity.
+        metrics: the study's metrics of ``trace`` with Δ = the recorded max_joint_velocity; time damped counts
+            only the cycles that solved (the status codes of :data:`gdls_ik.status.SOLVED_CODES`).
         topics: per-topic statistics.
         duration: first to last message (s).
         start_time: receive time taken as t = 0 (s after the recording's origin_ns).
-        status_time: status code name → time spent in it (s).
+        status_time: status code name → time spent in it (s): each status holds until the next
+            (:func:`gdls_ik.metrics.hold_times`, the weights of the metrics' integrals).
         status_counts: status code name → number of cycles with it.
         min_sigma: the smallest σ_min of the cycles that solved (OK, DAMPING, VELOCITY_LIMITED, JOINT_LIMIT;
             the others report a held or zero σ), NaN without status.
@@ -100,18 +100,10 @@ class Analysis:
         return float(value) if value is not None else float("inf")
 
 
-def _hold_times(times: Array) -> Array:
-    """How long each sample holds until the next; the last holds for the median gap."""
-    if len(times) < 2:
-        return np.zeros(len(times))
-    gaps = np.diff(times)
-    return np.append(gaps, np.median(gaps))
-
-
 def _runs(mask: Array, times: Array) -> list[tuple[float, float]]:
     """(start, length) of each maximal run of True in ``mask`` (length to the sample after the run)."""
     runs = []
-    hold = _hold_times(times)
+    hold = hold_times(times)
     k = 0
     while k < len(mask):
         if mask[k]:
@@ -295,14 +287,14 @@ def analyse(recording: Recording) -> Analysis:
     command_times = command_times - start
     if len(status_rows):
         codes = status_rows[:, 0].astype(int)
-        hold = _hold_times(status_times)
+        hold = hold_times(status_times)
         for code in StatusCode:
             spent = float(hold[codes == code].sum())
             if spent > 0:
                 analysis.status_time[code.name] = spent
             if (codes == code).any():
                 analysis.status_counts[code.name] = int((codes == code).sum())
-        solved = np.isin(codes, SOLVED)
+        solved = np.isin(codes, SOLVED_CODES)
         if solved.any():
             analysis.min_sigma = float(status_rows[solved, STATUS_FIELDS.index("sigma_min")].min())
         analysis.stale_events = _runs(codes == StatusCode.STALE_COMMAND, status_times)
@@ -324,9 +316,11 @@ def analyse(recording: Recording) -> Analysis:
     after = base >= -1e-3  # cycles before the first twist are the idle start (1 ms: same-cycle receive order)
     base = base[after]
     qdot_at = qdot[_nearest(command_times, base)] if len(command_times) > 1 else np.repeat(qdot, len(base), axis=0)
+    solved_at: Array | None = None  # without status every cycle is taken as solved
     if len(status_rows):
         rows = status_rows[after]
         sigma, damping, error_norm = rows[:, 11:17], rows[:, 5:11], rows[:, 2]
+        solved_at = np.isin(rows[:, 0].astype(int), SOLVED_CODES)  # stale cycles hold the last λ: not damped
     elif robot is not None and len(q) and len(twist):
         q_at = q[_nearest(state_times, base)]
         sigma = singular_values(robot, q_at)
@@ -366,6 +360,7 @@ def analyse(recording: Recording) -> Analysis:
         orientation_error=orientation_error,
         lambda_max=None if lambda_max is None else float(lambda_max),
         epsilon=None if epsilon is None else float(epsilon),
+        solved=solved_at,
     )
     analysis.metrics = analysis.trace.metrics(analysis.max_joint_velocity)
     return analysis

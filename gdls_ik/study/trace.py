@@ -32,6 +32,7 @@ class Trace:
         orientation_error: ``(K', 3)`` log(R_d Rᵀ) (rad).
         lambda_max: the method's λ_max if it has one (sets the "damped" threshold of the metrics).
         epsilon: the method's ε if it has one (drawn on the σ plot).
+        solved: ``(K,)`` bool, the steps where the resolver ran (a recording's status codes); None: all.
     """
 
     label: str
@@ -45,17 +46,7 @@ class Trace:
     orientation_error: Array
     lambda_max: float | None = None
     epsilon: float | None = None
-
-    def step_lengths(self) -> Array:
-        """Length of each step (s): the gap since the previous sample, the first repeating the median gap.
-
-        "Gap before" is what :func:`~gdls_ik.metrics.compute_metrics` divides the q̇ jumps by; for a rollout
-        every entry is ``dt``.
-        """
-        if len(self.times) < 2:
-            return np.zeros(len(self.times))
-        gaps = np.diff(self.times)
-        return np.concatenate([[np.median(gaps)], gaps])
+    solved: Array | None = None
 
     def extra_metrics(self) -> dict[str, float]:
         """Two numbers the paper's claims need beyond :class:`~gdls_ik.metrics.Metrics`.
@@ -77,18 +68,15 @@ class Trace:
         return {**self.metrics(max_joint_velocity).as_dict(), **self.extra_metrics()}
 
     def metrics(self, max_joint_velocity: float) -> Metrics:
-        """The table's metrics (:func:`gdls_ik.metrics.compute_metrics`) with Δ = ``max_joint_velocity``.
-
-        "Above Δ" means above Δ·(1 + 10⁻⁹): a command the node scaled to exactly Δ has a norm a rounding
-        error off it, which is not a violation.
-        """
+        """The table's metrics (:func:`gdls_ik.metrics.compute_metrics`) with Δ = ``max_joint_velocity``."""
         return compute_metrics(
-            self.step_lengths(),
+            self.times,
             self.qdot,
             self.cartesian_error_norm[:, None],  # ‖·‖ of a 1-vector is its magnitude
             self.position_error,
             self.orientation_error,
             self.damping,
-            max_joint_velocity * (1.0 + 1e-9),
+            max_joint_velocity,
             self.lambda_max,
+            self.solved,
         )
