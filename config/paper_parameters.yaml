@@ -4,6 +4,8 @@
 #   nakamura: lambda_max as DLS; epsilon = w_0 (manipulability threshold) set where w is when sigma_min
 #             reaches the G-DLS epsilon near the robot's singular configuration (w ~ sigma_min * prod(others)).
 #   sdls:     gamma_max = the case's max_joint_velocity (per-joint clamp; the 2-norm can exceed it by sqrt(n)).
+# max_joint_velocity (Δ) is read only by the demo when the tuner has not written config/<robot>.yaml; the study
+# and gdls-compare take Δ from the trajectory (config/trajectories/), the tuner from config/tuning.yaml.
 irb2000:
   max_joint_velocity: 0.8
   pinv: {}

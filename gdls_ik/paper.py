@@ -13,7 +13,10 @@ from gdls_ik.robot import config_dir
 
 
 def paper_parameters(robot: str) -> dict[str, Any]:
-    """``{"max_joint_velocity": Δ, method: {parameter: value}}`` for ``robot`` (``irb2000`` or ``amtec``)."""
+    """``{method: {parameter: value}, "max_joint_velocity": Δ}`` for ``robot`` (``irb2000`` or ``amtec``).
+
+    The study and ``gdls-compare`` take Δ from the trajectory, not from here; the entry is the demo's fallback.
+    """
     table = yaml.safe_load((config_dir() / "paper_parameters.yaml").read_text())
     if robot not in table:
         raise InvalidParameterError(f"the paper gives no parameters for {robot!r}; it has {', '.join(table)}")

@@ -13,6 +13,7 @@ from gdls_ik.metrics import compute_metrics
 from gdls_ik.study.cli import main as study_main
 from gdls_ik.study.parameters import SDLS_SEARCH, ParameterSet, paper_set, tuned_path, tuned_set
 from gdls_ik.study.run import run_trajectory
+from gdls_ik.study.tables import lowest
 from gdls_ik.study.tracking import integrate_twists, pose_errors
 from gdls_ik.trajectory import builtin_trajectories, load_trajectory
 from gdls_ik.transforms import rotation_exp
@@ -26,7 +27,7 @@ def results():
     out = {}
     for name in builtin_trajectories():
         trajectory = load_trajectory(name)
-        sets = [paper_set(trajectory.robot)]
+        sets = [paper_set(trajectory.robot, trajectory.max_joint_velocity)]
         if tuned_path().is_file():
             sets.append(tuned_set(trajectory.robot, "trajectory", trajectory.max_joint_velocity))
         out[name] = run_trajectory(trajectory, sets)
@@ -71,8 +72,8 @@ def test_per_step_numbers_are_the_resolvers_for_the_same_states(results, name):
 
 def test_pinv_exceeds_delta_on_irb_trajectory_1(results):
     case = results["irb2000_1"].cases[0]
-    delta = case.trajectory.max_joint_velocity
-    assert case.metrics["pinv"].peak_qdot_norm > delta
+    max_joint_velocity = case.trajectory.max_joint_velocity
+    assert case.metrics["pinv"].peak_qdot_norm > max_joint_velocity
     assert case.metrics["pinv"].time_above_limit > 0.0
 
 
@@ -198,3 +199,9 @@ def test_delayed_rollout_without_delay_is_the_studys_rollout(results):
     np.testing.assert_allclose(trace.position_error, case.traces["gdls"].position_error, atol=1e-10)
     late = delayed_rollout(result.robot, result.trajectory, Resolver("gdls", **case.parameters["gdls"]), 1, 1)
     assert not np.allclose(late.qdot, trace.qdot)  # a delay changes the run (a little, see docs/study.md)
+
+
+def test_lowest_lists_the_methods_within_one_percent_or_50_microns():
+    assert lowest({"dls": 100.0, "cdls": 100.9, "gdls": 101.1}) == ["dls", "cdls"]
+    assert lowest({"dls": 0.0, "cdls": 0.04, "gdls": 0.06}) == ["dls", "cdls"]
+    assert lowest({}) == []

@@ -8,7 +8,11 @@ import pytest
 from gdls_ik import Resolver, load_robot
 from gdls_ik.compare import main as compare_main
 from gdls_ik.metrics import compute_metrics
+from gdls_ik.robot import config_dir
 from gdls_ik.rollout import rollout
+from gdls_ik.study.parameters import paper_set
+from gdls_ik.study.run import run_trajectory
+from gdls_ik.study.tables import case_table
 from gdls_ik.trajectory import TrajectoryError, builtin_trajectories, command_twist, load_trajectory
 
 
@@ -113,8 +117,29 @@ def test_pinv_tracks_the_paper_trajectory_with_high_joint_speed_and_gdls_damps()
 
 
 def test_compare_prints_a_row_per_method(capsys):
+    """gdls-compare prints the study's paper case of the trajectory: its table, row for row."""
     assert compare_main(["--trajectory", "irb2000_1"]) == 0
     out = capsys.readouterr().out
     for method in ("pinv", "dls", "cdls", "mdls", "gdls", "sdls", "nakamura"):
         assert f"| {method} |" in out
+    trajectory = load_trajectory("irb2000_1")
+    case = run_trajectory(trajectory, [paper_set("irb2000", 0.8)]).cases[0]
+    assert case_table(case) in out and "Δ = 0.8 rad/s" in out
+    assert "| gdls | λ_max 0.09, ε 0.037 | 6.6 | 0.88 |" in out  # docs/study.md's irb2000_1 paper row
     assert compare_main(["--trajectory", "nowhere"]) == 2
+
+
+def test_compare_takes_delta_from_the_trajectory(tmp_path, capsys):
+    """A trajectory file with its own Δ: the table's "t > Δ" is against that Δ, not the paper file's."""
+    source = (config_dir() / "trajectories" / "irb2000_1.yaml").read_text()
+    assert "max_joint_velocity: 0.8" in source
+    tighter = tmp_path / "irb2000_1_tight.yaml"
+    tighter.write_text(source.replace("max_joint_velocity: 0.8", "max_joint_velocity: 0.3"))
+    assert compare_main(["--trajectory", str(tighter)]) == 0
+    out = capsys.readouterr().out
+    assert "Δ = 0.3 rad/s" in out
+    row = next(line for line in out.splitlines() if line.startswith("| dls |"))
+    above = float(row.split("|")[4])
+    case = run_trajectory(load_trajectory(tighter), [paper_set("irb2000", 0.3)]).cases[0]
+    assert above == pytest.approx(case.metrics["dls"].time_above_limit, abs=0.005)
+    assert case.metrics["dls"].time_above_limit > 0.64 + 0.1  # 0.64 s above Δ = 0.8 (docs/study.md): more above 0.3

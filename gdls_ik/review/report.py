@@ -80,7 +80,7 @@ def compare_recordings(first: str | Path, second: str | Path, out_dir: str | Pat
     traces = [replace(a.trace, label=label) for a, label in zip(analyses, labels, strict=True) if a.trace is not None]
     written: list[Path] = []
     if traces:
-        delta = min(a.max_joint_velocity for a in analyses)
-        written = draw(traces, out, f"{labels[0]} vs {labels[1]}", delta)
+        max_joint_velocity = min(a.max_joint_velocity for a in analyses)
+        written = draw(traces, out, f"{labels[0]} vs {labels[1]}", max_joint_velocity)
         text += f"\nfigures    {len(written)} PNG in {out}/"
     return ReviewResult(text, tuple(written), analyses)

@@ -35,10 +35,10 @@ def summary_text(analysis: Analysis) -> str:
         lines.append(f"{t.name:<28} {t.type:<36} {t.count:>7} {t.rate_hz:>9.1f}")
     lines.append("")
     m = analysis.metrics
-    delta = analysis.max_joint_velocity
     if m is not None:
         lines += [
-            f"peak ‖q̇‖   {m.peak_qdot_norm:.3f} rad/s (Δ = {delta:g}); above Δ for {m.time_above_limit:.2f} s",
+            f"peak ‖q̇‖   {m.peak_qdot_norm:.3f} rad/s (Δ = {analysis.max_joint_velocity:g}); "
+            f"above Δ for {m.time_above_limit:.2f} s",
             f"‖ė_x‖      peak {m.peak_cartesian_error:.4f}, ∫‖ė_x‖dt {m.integral_cartesian_error:.4f}; "
             f"damped for {m.time_damped:.2f} s",
             f"peak q̈     {m.peak_joint_acceleration:.3g} rad/s² (largest jump of a joint's q̇ between cycles / receive-time gap)",

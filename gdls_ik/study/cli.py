@@ -34,16 +34,16 @@ def default_trajectories() -> list[str]:
 
 
 def _sets(
-    robot: str, names: list[str], objective: str, tuned_file: Path | None, delta: float
+    robot: str, names: list[str], objective: str, tuned_file: Path | None, max_joint_velocity: float
 ) -> tuple[list[ParameterSet], list[str]]:
     sets: list[ParameterSet] = []
     warnings: list[str] = []
     for name in names:
         if name == "paper":
-            sets.append(paper_set(robot))
+            sets.append(paper_set(robot, max_joint_velocity))
         elif name in SET_OBJECTIVES:
             try:
-                sets.append(tuned_set(robot, SET_OBJECTIVES[name] or objective, delta, tuned_file, name))
+                sets.append(tuned_set(robot, SET_OBJECTIVES[name] or objective, max_joint_velocity, tuned_file, name))
             except ParameterSetError as error:
                 warnings.append(f"{name} parameters for {robot} unavailable, case skipped: {error}")
         else:

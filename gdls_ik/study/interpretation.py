@@ -23,12 +23,11 @@ from numpy.typing import NDArray
 from gdls_ik.robot import Robot, load_robot
 from gdls_ik.study.parameters import ParameterSet, paper_set
 from gdls_ik.study.run import run_trajectory
+from gdls_ik.study.tables import CLAIM_METHODS, lowest
 from gdls_ik.trajectory import Reference, Trajectory, builtin_trajectories, load_trajectory
 
 Array = NDArray[np.float64]
 
-#: The methods the paper's claims are about.
-CLAIM_METHODS = ("dls", "cdls", "mdls", "gdls")
 GAINS = (0.0, 2.0, 5.0, 10.0)
 DURATION_FACTORS = (0.5, 2.0)
 
@@ -90,9 +89,7 @@ def sensitivity_table(trajectory: Trajectory, parameter_set: ParameterSet) -> st
         cells = [
             f"{m.max_position_error_mm:.1f} / {m.integral_cartesian_error:.3f} / {m.peak_qdot_norm:.2f}" for m in metrics.values()
         ]
-        lowest = min(m.max_position_error_mm for m in metrics.values())
-        # ties within 0.05 mm or 1 % are listed together: the table's precision, not a ranking
-        best = " = ".join(k for k, m in metrics.items() if m.max_position_error_mm <= max(lowest * 1.01, lowest + 0.05))
+        best = " = ".join(lowest({k: m.max_position_error_mm for k, m in metrics.items()}))
         lines.append(f"| {label} | {sigma_min:.3g} | " + " | ".join(cells) + f" | {best} |")
     return "\n".join(lines)
 
@@ -106,7 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.trajectory or builtin_trajectories():
         trajectory = load_trajectory(name)
         parts.append(
-            f"### {trajectory.name} (paper parameters)\n\n" + sensitivity_table(trajectory, paper_set(trajectory.robot)) + "\n"
+            f"### {trajectory.name} (paper parameters)\n\n"
+            + sensitivity_table(trajectory, paper_set(trajectory.robot, trajectory.max_joint_velocity))
+            + "\n"
         )
     text = "\n".join(parts)
     print(text)

@@ -58,13 +58,14 @@ class ParameterSet:
     notes: tuple[str, ...] = ()
 
 
-def paper_set(robot: str) -> ParameterSet:
-    """The paper's parameters for ``robot`` (nakamura and sdls are ours, see the YAML's comments)."""
+def paper_set(robot: str, max_joint_velocity: float) -> ParameterSet:
+    """The paper's parameters for ``robot`` (nakamura and sdls are ours, see the YAML's comments), for a
+    trajectory with Δ = ``max_joint_velocity`` (the trajectory's, as every set takes it)."""
     table = paper_parameters(robot)
     methods = {m: dict(table.get(m, {})) for m in METHODS if m in table}
     return ParameterSet(
         "paper",
-        float(table["max_joint_velocity"]),
+        max_joint_velocity,
         methods,
         "the paper's section 5 values (config/paper_parameters.yaml; nakamura and sdls are ours)",
     )

@@ -88,7 +88,7 @@ def _trace(result: Rollout, row: int, label: str, parameters: dict[str, Any]) ->
     )
 
 
-def _resolvers(sets: Sequence[ParameterSet], delta: float) -> tuple[list[Resolver], list[list[tuple[int, str]]]]:
+def _resolvers(sets: Sequence[ParameterSet], max_joint_velocity: float) -> tuple[list[Resolver], list[list[tuple[int, str]]]]:
     """Resolvers in registry order and, per resolver, what each of its rows is: (set index or -1, tag)."""
     resolvers: list[Resolver] = []
     rows: list[list[tuple[int, str]]] = []
@@ -111,7 +111,7 @@ def _resolvers(sets: Sequence[ParameterSet], delta: float) -> tuple[list[Resolve
                 for key in ARRAY_KEYS:
                     value = entry.get(key)
                     if key == "gamma_max" and factor is not None:
-                        value = factor * delta
+                        value = factor * max_joint_velocity
                     columns[key].append(float(value) if value is not None else float(DEFAULTS[key]))
                 tags.append((index, "candidate" if factor is not None else "set"))
         extra = {"cdls_scope": scopes.pop()} if scopes else {}
@@ -123,8 +123,8 @@ def _resolvers(sets: Sequence[ParameterSet], delta: float) -> tuple[list[Resolve
 def run_trajectory(trajectory: Trajectory, sets: Sequence[ParameterSet], robot: Robot | None = None) -> TrajectoryResult:
     """Roll ``trajectory`` out once with every method of every set; one :class:`CaseResult` per set."""
     robot = robot or load_robot(trajectory.robot)
-    delta = trajectory.max_joint_velocity
-    resolvers, row_tags = _resolvers(sets, delta)
+    max_joint_velocity = trajectory.max_joint_velocity
+    resolvers, row_tags = _resolvers(sets, max_joint_velocity)
     result = rollout(robot, trajectory, resolvers)
     speed = np.linalg.norm(result.qdot, axis=-1).max(axis=0)  # peak ‖q̇‖ per row
     chosen: dict[int, dict[str, tuple[int, dict[str, Any]]]] = {i: {} for i in range(len(sets))}
@@ -142,7 +142,7 @@ def run_trajectory(trajectory: Trajectory, sets: Sequence[ParameterSet], robot: 
                 params = {k: v for k, v in sets[target].methods[method].items()}
                 chosen[target][method] = (row + local, params)
         for index, options in candidates.items():
-            feasible = [(g, r) for r, g in options if speed[r] <= delta]
+            feasible = [(g, r) for r, g in options if speed[r] <= max_joint_velocity]
             if feasible:
                 gamma, best = max(feasible)
                 edge = " (the grid's largest: ‖q̇‖ stays under Δ with any γ_max tried)" if gamma == options[-1][1] else ""
@@ -162,7 +162,7 @@ def run_trajectory(trajectory: Trajectory, sets: Sequence[ParameterSet], robot: 
                 parameter_set=parameter_set,
                 parameters={m: p for m, (_, p) in picks.items()},
                 traces=traces,
-                metrics={m: t.metrics(delta) for m, t in traces.items()},
+                metrics={m: t.metrics(max_joint_velocity) for m, t in traces.items()},
                 rows={m: r for m, (r, _) in picks.items()},
                 notes=(*parameter_set.notes, *extra_notes[index]),
             )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from typing import Any
 
 from gdls_ik.study.run import CaseResult
@@ -43,6 +44,15 @@ def markdown_rows(labels: list[str], parameters: list[str], rows: list[dict[str,
     return "\n".join([head, rule, *body])
 
 
+def case_table(case: CaseResult) -> str:
+    """The case's Markdown table, one row per method (what ``gdls-compare`` prints)."""
+    return markdown_rows(
+        list(case.metrics),
+        [format_parameters(case.parameters[m]) for m in case.metrics],
+        [case.table_row(m) for m in case.metrics],
+    )
+
+
 def case_markdown(case: CaseResult) -> str:
     """The case's heading, interpretation line, table and notes."""
     t = case.trajectory
@@ -52,11 +62,7 @@ def case_markdown(case: CaseResult) -> str:
         f"{t.description}. {t.steps} steps of {t.dt * 1000:g} ms ({t.duration:g} s), CLIK gain {t.gain:g}/s, "
         f"Δ = {t.max_joint_velocity:g} rad/s. Parameters: {case.parameter_set.description}.",
         "",
-        markdown_rows(
-            list(case.metrics),
-            [format_parameters(case.parameters[m]) for m in case.metrics],
-            [case.table_row(m) for m in case.metrics],
-        ),
+        case_table(case),
     ]
     if case.notes:
         lines += ["", *(f"- {note}" for note in case.notes)]
@@ -106,11 +112,20 @@ def compact_markdown(cases: list[CaseResult]) -> str:
 CLAIM_METHODS = ("dls", "cdls", "mdls", "gdls")
 
 
-def claims_markdown(cases: list[CaseResult]) -> str:
-    """One row per case: max position error (mm) and peak ‖q̇‖ of each claim method, and which is lowest.
+def lowest(errors: Mapping[str, float]) -> list[str]:
+    """The methods whose error is within 1 % (or 0.05 mm) of the smallest, in ``errors``' order.
 
-    "lowest" lists every method within 1 % (or 0.05 mm) of the best: differences below that are noise.
+    Differences below that are the tables' precision, not a ranking, so such methods tie.
     """
+    if not errors:
+        return []
+    low = min(errors.values())
+    return [m for m, e in errors.items() if e <= max(low * 1.01, low + 0.05)]
+
+
+def claims_markdown(cases: list[CaseResult]) -> str:
+    """One row per case: max position error (mm) and peak ‖q̇‖ of each claim method, and which is lowest
+    (:func:`lowest`)."""
     head = "| trajectory | set | " + " | ".join(f"{m} mm (peak ‖q̇‖)" for m in CLAIM_METHODS) + " | lowest max error |"
     lines = [head, "|---|---|" + "---:|" * len(CLAIM_METHODS) + "---|"]
     for case in cases:
@@ -118,8 +133,7 @@ def claims_markdown(cases: list[CaseResult]) -> str:
         errors = {m: case.metrics[m].max_position_error_mm for m in shown}
         if not errors:
             continue
-        low = min(errors.values())
-        best = " = ".join(m for m, e in errors.items() if e <= max(low * 1.01, low + 0.05))
+        best = " = ".join(lowest(errors))
         cells = [f"{errors[m]:.2f} ({case.metrics[m].peak_qdot_norm:.2f})" if m in errors else "—" for m in CLAIM_METHODS]
         lines.append(f"| {case.trajectory.name} | {case.parameter_set.name} | " + " | ".join(cells) + f" | {best} |")
     return "\n".join(lines) + "\n"
