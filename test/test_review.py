@@ -136,6 +136,17 @@ def test_stale_cycles_holding_a_damped_lambda_are_not_time_damped(tmp_path):
     assert analysis.status_time["DAMPING"] == pytest.approx(analysis.metrics.time_damped, abs=1e-9)
 
 
+def test_the_recorded_methods_parameters_are_the_ones_it_reads(tmp_path, irb):
+    """nakamura's epsilon is w₀, not a σ level; dls has no ε; the summary shows what the method reads."""
+    nakamura = {"method": "nakamura", "lambda_max": 0.09, "epsilon": 0.034}
+    (analysis,) = review_recording(record(tmp_path / "n.mcap", irb, 0, nakamura), draw_figures=False).analyses
+    assert (analysis.trace.lambda_max, analysis.trace.epsilon) == (0.09, None)
+    dls = {"method": "dls", "lambda_max": 0.09, "epsilon": 0.037, "gamma_max": 0.5}  # ik_node records them all
+    review = review_recording(record(tmp_path / "d.mcap", irb, 1, dls), draw_figures=False)
+    assert (review.analyses[0].trace.lambda_max, review.analyses[0].trace.epsilon) == (0.09, None)
+    assert "ik_node    dls (lambda_max 0.09); max_joint_velocity 0.8" in review.summary
+
+
 WRITER = """
 import sys
 sys.path.insert(0, {here!r})

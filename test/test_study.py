@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from gdls_ik import Resolver, load_robot
+from gdls_ik.methods import METHODS
 from gdls_ik.metrics import compute_metrics
 from gdls_ik.study.cli import main as study_main
 from gdls_ik.study.parameters import SDLS_SEARCH, ParameterSet, paper_set, tuned_path, tuned_set
@@ -64,7 +65,7 @@ def test_per_step_numbers_are_the_resolvers_for_the_same_states(results, name):
                 trace.orientation_error,
                 solution.damping,
                 trajectory.max_joint_velocity,
-                params.get("lambda_max") if method not in ("pinv", "sdls") else None,
+                params.get("lambda_max") if "lambda_max" in METHODS[method].parameters else None,
             )
             for key, value in expected.as_dict().items():
                 assert case.metrics[method].as_dict()[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (case.name, method, key)
@@ -199,6 +200,49 @@ def test_delayed_rollout_without_delay_is_the_studys_rollout(results):
     np.testing.assert_allclose(trace.position_error, case.traces["gdls"].position_error, atol=1e-10)
     late = delayed_rollout(result.robot, result.trajectory, Resolver("gdls", **case.parameters["gdls"]), 1, 1)
     assert not np.allclose(late.qdot, trace.qdot)  # a delay changes the run (a little, see docs/study.md)
+
+
+def test_traces_carry_the_levels_their_method_reads(results):
+    """λ_max and ε come from the method's declared parameters; nakamura's ε is w₀ (a manipulability), so its
+    trace has no σ level for the σ plot."""
+    for result in results.values():
+        for case in result.cases:
+            for method, trace in case.traces.items():
+                params = case.parameters[method]
+                assert set(params) <= set(METHODS[method].parameters), (case.name, method)
+                assert trace.lambda_max == params.get("lambda_max")
+                assert trace.epsilon == (None if method == "nakamura" else params.get("epsilon"))
+    assert results["irb2000_1"].cases[0].traces["nakamura"].lambda_max == 0.09
+
+
+def test_the_sigma_plot_draws_epsilon_but_not_nakamuras_w0(results, tmp_path, monkeypatch):
+    from matplotlib.axes import Axes
+
+    from gdls_ik.study.figures import plot_damping
+
+    drawn: list[tuple[float, str]] = []
+    axhline = Axes.axhline
+
+    def spy(self, y=0, *args, **kwargs):
+        drawn.append((y, kwargs.get("label", "")))
+        return axhline(self, y, *args, **kwargs)
+
+    monkeypatch.setattr(Axes, "axhline", spy)
+    traces = results["irb2000_1"].cases[0].traces
+    plot_damping([traces["gdls"], traces["nakamura"]], tmp_path / "damping.png", "t")
+    assert drawn == [(0.037, "ε gdls")]
+
+
+def test_a_set_without_pinv_beside_one_with_it():
+    """pinv is one row shared by the sets; a set that does not list it does not get it."""
+    from dataclasses import replace
+
+    short = replace(load_trajectory("irb2000_1"), duration=0.5)
+    with_pinv = ParameterSet("a", 0.8, {"pinv": {}, "dls": {"lambda_max": 0.09}}, "")
+    without = ParameterSet("b", 0.8, {"dls": {"lambda_max": 0.2}}, "")
+    first, second = run_trajectory(short, [with_pinv, without]).cases
+    assert list(first.metrics) == ["pinv", "dls"] and list(second.metrics) == ["dls"]
+    assert first.parameters["dls"] == {"lambda_max": 0.09} and second.parameters["dls"] == {"lambda_max": 0.2}
 
 
 def test_lowest_lists_the_methods_within_one_percent_or_50_microns():

@@ -24,12 +24,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.methods import METHODS
 from gdls_ik.metrics import Metrics, hold_times
 from gdls_ik.resolver import Resolver
 from gdls_ik.review.recording import Recording, RecordingError
 from gdls_ik.robot import Robot
 from gdls_ik.status import SOLVED_CODES, STATUS_FIELDS, StatusCode
-from gdls_ik.study.trace import Trace
+from gdls_ik.study.parameters import resolver_arguments
+from gdls_ik.study.trace import Trace, damping_levels
 from gdls_ik.study.tracking import cartesian_velocity_error, integrate_twists, pose_errors, singular_values
 from gdls_ik.trajectory import Trajectory, load_trajectory
 
@@ -346,8 +348,7 @@ def analyse(recording: Recording) -> Analysis:
             p_d = r_d = None
         if p_d is not None and len(q_moving):
             position_error, orientation_error = pose_errors(robot, q_moving, p_d, r_d)
-    lambda_max = parameters.get("lambda_max") if parameters.get("method") not in ("pinv", "sdls") else None
-    epsilon = parameters.get("epsilon") if parameters.get("method") not in ("pinv", "dls", "sdls") else None
+    lambda_max, epsilon = damping_levels(str(parameters.get("method")), parameters)
     analysis.trace = Trace(
         label=str(parameters.get("method") or recording.path.stem),
         times=base,
@@ -358,8 +359,8 @@ def analyse(recording: Recording) -> Analysis:
         error_times=error_times,
         position_error=position_error,
         orientation_error=orientation_error,
-        lambda_max=None if lambda_max is None else float(lambda_max),
-        epsilon=None if epsilon is None else float(epsilon),
+        lambda_max=lambda_max,
+        epsilon=epsilon,
         solved=solved_at,
     )
     analysis.metrics = analysis.trace.metrics(analysis.max_joint_velocity)
@@ -368,9 +369,11 @@ def analyse(recording: Recording) -> Analysis:
 
 def _damping(parameters: dict[str, Any], sigma: Array) -> Array:
     """λ_i of the recorded method for ``sigma``; zeros when the method or its parameters are unknown."""
-    keys = ("lambda_max", "epsilon", "gamma_max")
+    method = str(parameters.get("method", "pinv"))
+    if method not in METHODS:
+        return np.zeros_like(sigma)
     try:
-        resolver = Resolver(str(parameters.get("method", "pinv")), **{k: float(parameters[k]) for k in keys if k in parameters})
+        resolver = Resolver(method, **resolver_arguments(method, parameters))
     except (GdlsIkError, TypeError, ValueError):
         return np.zeros_like(sigma)
     return resolver.damping(sigma)

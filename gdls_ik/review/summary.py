@@ -3,6 +3,7 @@ table (:func:`run_table`)."""
 
 from __future__ import annotations
 
+from gdls_ik.methods import METHODS
 from gdls_ik.review.analysis import Analysis
 from gdls_ik.study.tables import COLUMNS
 
@@ -11,10 +12,12 @@ def _parameters(analysis: Analysis) -> str:
     p = analysis.parameters
     if not p:
         return "unknown (no ik_parameters metadata)"
-    keys = ("lambda_max", "epsilon") if p.get("method") != "sdls" else ("gamma_max",)
-    shown = ", ".join(f"{k} {p[k]:g}" for k in keys if isinstance(p.get(k), (int, float)))
+    method = METHODS.get(str(p.get("method")))
+    keys = method.parameters if method is not None else ()  # only what the method reads: pinv shows none
+    shown = ", ".join(f"{k} {p[k]:g}" if isinstance(p[k], (int, float)) else f"{k} {p[k]}" for k in keys if k in p)
     extra = ", ".join(f"{k} {p[k]:g}" for k in ("max_joint_velocity", "rate_hz") if isinstance(p.get(k), (int, float)))
-    return f"{p.get('method', '?')} ({shown}); {extra}"
+    name = str(p.get("method", "?"))
+    return f"{name} ({shown}); {extra}" if shown else f"{name}; {extra}"
 
 
 def summary_text(analysis: Analysis) -> str:

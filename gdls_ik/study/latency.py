@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from gdls_ik.resolver import Resolver
 from gdls_ik.robot import Robot
-from gdls_ik.study.trace import Trace
+from gdls_ik.study.trace import Trace, damping_levels
 from gdls_ik.trajectory import Trajectory, command_twist
 from gdls_ik.transforms import orientation_error
 
@@ -66,7 +66,7 @@ def delayed_rollout(
         error[k] = np.linalg.norm(solution.cartesian_error)  # eq. 8, the damping's error (what ik_node reports)
         applied = qdot[k - command_delay] if k >= command_delay else np.zeros(n)
         q[k + 1] = q[k] + dt * applied
-    parameters = resolver.parameters()
+    lambda_max, epsilon = damping_levels(resolver.name, resolver.parameters())
     return Trace(
         label=f"{resolver.name} a={pose_delay} b={command_delay}",
         times=np.arange(count) * dt,
@@ -77,6 +77,6 @@ def delayed_rollout(
         error_times=np.arange(count + 1) * dt,
         position_error=p_d - poses[:, :3, 3],
         orientation_error=orientation_error(r_d, poses[:, :3, :3]),
-        lambda_max=float(parameters["lambda_max"]) if "lambda_max" in parameters else None,
-        epsilon=float(parameters["epsilon"]) if "epsilon" in parameters else None,
+        lambda_max=lambda_max,
+        epsilon=epsilon,
     )

@@ -13,6 +13,7 @@ Where the tuner gives nothing for a method:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,14 +24,28 @@ import yaml
 from gdls_ik.exceptions import GdlsIkError
 from gdls_ik.methods import METHODS
 from gdls_ik.paper import paper_parameters
+from gdls_ik.resolver import DEFAULTS
 from gdls_ik.robot import config_dir
 
 #: Marks "choose γ_max by the 1-D search on the trajectory" in a set's sdls entry.
 SDLS_SEARCH = "search"
 #: γ_max candidates as multiples of Δ: log-spaced, ~7 % apart, from Δ/2 (clamps hard) to 8Δ (barely acts).
 SDLS_GRID = tuple(float(x) for x in np.geomspace(0.5, 8.0, 41))
-#: The parameters a tuned entry may carry into a resolver; the rest (objective_value, seed, …) are notes.
-RESOLVER_KEYS = ("lambda_max", "epsilon", "gamma_max")
+#: The numeric parameters of the registry's methods (lambda_max, epsilon, gamma_max), in registry order;
+#: cdls_scope, a string switch, is not one.
+NUMERIC_PARAMETERS: tuple[str, ...] = tuple(
+    dict.fromkeys(p for m in METHODS.values() for p in m.parameters if not isinstance(DEFAULTS[p], str))
+)
+
+
+def resolver_arguments(method: str, values: Mapping[str, Any]) -> dict[str, Any]:
+    """The entries of ``values`` that ``method`` reads (``METHODS[method].parameters``), typed for
+    :class:`~gdls_ik.resolver.Resolver`: numbers as float, cdls_scope as str; the rest are left out.
+
+    Raises:
+        TypeError, ValueError: a numeric parameter is not a number.
+    """
+    return {k: float(values[k]) if k in NUMERIC_PARAMETERS else str(values[k]) for k in METHODS[method].parameters if k in values}
 
 
 class ParameterSetError(GdlsIkError):
@@ -62,7 +77,7 @@ def paper_set(robot: str, max_joint_velocity: float) -> ParameterSet:
     """The paper's parameters for ``robot`` (nakamura and sdls are ours, see the YAML's comments), for a
     trajectory with Δ = ``max_joint_velocity`` (the trajectory's, as every set takes it)."""
     table = paper_parameters(robot)
-    methods = {m: dict(table.get(m, {})) for m in METHODS if m in table}
+    methods = {m: resolver_arguments(m, table[m] or {}) for m in METHODS if m in table}
     return ParameterSet(
         "paper",
         max_joint_velocity,
@@ -103,12 +118,10 @@ def tuned_set(
         if method not in METHODS or not isinstance(entry, dict):
             continue
         try:
-            methods[method] = {k: float(entry[k]) for k in RESOLVER_KEYS if k in entry}
+            methods[method] = resolver_arguments(method, entry)
         except (TypeError, ValueError):
             raise ParameterSetError(f"{source}: {robot}.{objective}.{method} has a non-numeric parameter") from None
-        if "cdls_scope" in entry:
-            methods[method]["cdls_scope"] = str(entry["cdls_scope"])
-        provenance[method] = {k: v for k, v in entry.items() if k not in RESOLVER_KEYS}
+        provenance[method] = {k: v for k, v in entry.items() if k not in methods[method]}
         if entry.get("feasible") is False:
             notes.append(
                 f"{method}: the tuner found no parameters meeting Δ (its best reaches {entry.get('peak_joint_velocity', '?')})"

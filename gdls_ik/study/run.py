@@ -21,12 +21,9 @@ from gdls_ik.metrics import Metrics
 from gdls_ik.resolver import DEFAULTS, Resolver
 from gdls_ik.robot import Robot, load_robot
 from gdls_ik.rollout import Rollout, rollout
-from gdls_ik.study.parameters import SDLS_GRID, SDLS_SEARCH, ParameterSet
-from gdls_ik.study.trace import Trace
+from gdls_ik.study.parameters import NUMERIC_PARAMETERS, SDLS_GRID, SDLS_SEARCH, ParameterSet
+from gdls_ik.study.trace import Trace, damping_levels
 from gdls_ik.trajectory import Trajectory
-
-#: Array-valued resolver parameters; cdls_scope is a scalar switch shared by a method's rows.
-ARRAY_KEYS = ("lambda_max", "epsilon", "gamma_max")
 
 
 @dataclass(frozen=True)
@@ -70,11 +67,10 @@ class TrajectoryResult:
     cases: list[CaseResult] = field(default_factory=list)
 
 
-def _trace(result: Rollout, row: int, label: str, parameters: dict[str, Any]) -> Trace:
-    lambda_max = parameters.get("lambda_max")
-    epsilon = parameters.get("epsilon")
+def _trace(result: Rollout, row: int, method: str, parameters: dict[str, Any]) -> Trace:
+    lambda_max, epsilon = damping_levels(method, parameters)
     return Trace(
-        label=label,
+        label=method,
         times=result.times,
         qdot=result.qdot[:, row],
         cartesian_error_norm=np.linalg.norm(result.cartesian_error[:, row], axis=-1),
@@ -83,8 +79,8 @@ def _trace(result: Rollout, row: int, label: str, parameters: dict[str, Any]) ->
         error_times=np.arange(len(result.position_error)) * result.dt,
         position_error=result.position_error[:, row],
         orientation_error=result.orientation_error[:, row],
-        lambda_max=None if lambda_max is None else float(lambda_max),
-        epsilon=None if epsilon is None else float(epsilon),
+        lambda_max=lambda_max,
+        epsilon=epsilon,
     )
 
 
@@ -96,19 +92,21 @@ def _resolvers(sets: Sequence[ParameterSet], max_joint_velocity: float) -> tuple
         entries = [(i, s.methods[method]) for i, s in enumerate(sets) if method in s.methods]
         if not entries:
             continue
-        if method == "pinv":
-            resolvers.append(Resolver("pinv"))
+        if not METHODS[method].parameters:  # pinv: nothing differs between the sets, one row serves them all
+            resolvers.append(Resolver(method))
             rows.append([(-1, "shared")])
             continue
         scopes = {e.get("cdls_scope") for _, e in entries} - {None}
         if len(scopes) > 1:
             raise ValueError(f"{method}: the sets disagree on cdls_scope ({scopes}); run them separately")
-        columns: dict[str, list[float]] = {k: [] for k in ARRAY_KEYS}
+        # Array-valued: the method's numeric parameters; cdls_scope is a switch shared by a method's rows.
+        keys = [k for k in METHODS[method].parameters if k in NUMERIC_PARAMETERS]
+        columns: dict[str, list[float]] = {k: [] for k in keys}
         tags: list[tuple[int, str]] = []
         for index, entry in entries:
             candidates = SDLS_GRID if entry.get("gamma_max") == SDLS_SEARCH else (None,)
             for factor in candidates:
-                for key in ARRAY_KEYS:
+                for key in keys:
                     value = entry.get(key)
                     if key == "gamma_max" and factor is not None:
                         value = factor * max_joint_velocity
@@ -134,7 +132,7 @@ def run_trajectory(trajectory: Trajectory, sets: Sequence[ParameterSet], robot: 
         method = resolver.name
         candidates: dict[int, list[tuple[int, float]]] = {}
         for local, (index, tag) in enumerate(tags):
-            targets = range(len(sets)) if index < 0 else [index]
+            targets = [i for i, s in enumerate(sets) if method in s.methods] if index < 0 else [index]
             if tag == "candidate":
                 candidates.setdefault(index, []).append((row + local, float(np.reshape(resolver.gamma_max, -1)[local])))
                 continue

@@ -6,11 +6,14 @@ uneven steps): both are reduced to the same arrays, so the metrics and figures a
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from gdls_ik.methods import METHODS
 from gdls_ik.metrics import Metrics, compute_metrics
 
 Array = NDArray[np.float64]
@@ -31,7 +34,7 @@ class Trace:
         position_error: ``(K', 3)`` p_d − p (m).
         orientation_error: ``(K', 3)`` log(R_d Rᵀ) (rad).
         lambda_max: the method's λ_max if it has one (sets the "damped" threshold of the metrics).
-        epsilon: the method's ε if it has one (drawn on the σ plot).
+        epsilon: the method's ε if it is a level of σ (drawn on the σ plot); see :func:`damping_levels`.
         solved: ``(K,)`` bool, the steps where the resolver ran (a recording's status codes); None: all.
     """
 
@@ -80,3 +83,18 @@ class Trace:
             self.lambda_max,
             self.solved,
         )
+
+
+def damping_levels(method: str | None, parameters: Mapping[str, Any]) -> tuple[float | None, float | None]:
+    """``(lambda_max, epsilon)`` of a :class:`Trace` for ``method`` run with ``parameters``.
+
+    Each is the parameter's value if the method reads it (``METHODS[method].parameters``), else None (also for
+    an unknown method). nakamura's ``epsilon`` is w₀, a threshold on the manipulability Π σ_i, not a level of
+    σ: None, so the σ plot does not draw it as one.
+    """
+    reads = METHODS[method].parameters if method in METHODS else ()
+
+    def level(name: str) -> float | None:
+        return float(parameters[name]) if name in reads and parameters.get(name) is not None else None
+
+    return level("lambda_max"), None if method == "nakamura" else level("epsilon")
