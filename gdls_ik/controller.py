@@ -10,7 +10,9 @@ Each cycle (``step``):
    system solved again; then q̇ is scaled to the speed limits keeping its direction.
 3. The output moves from the previous one towards the target within the acceleration limit; a joint in a
    margin never moves into it, even if that breaks the acceleration limit (position safety first).
-4. The output is finite by construction; a last check replaces anything else by zeros (INVALID_INPUT).
+4. The output and the status are finite by construction: σ and λ are kept only from a solve that gave finite
+   ones (else the cycle stops, INVALID_INPUT), and a last check replaces a non-finite q̇, ‖q̇‖ or ‖ė_x‖ by zeros
+   (INVALID_INPUT, counted in ``non_finite_outputs``).
 
 The status code is the most severe condition of the cycle (see :class:`gdls_ik.status.StatusCode`); a joint
 state rejected while the previous one is still fresh is reported (INVALID_INPUT) but the loop keeps going on
@@ -40,11 +42,17 @@ Array = NDArray[np.float64]
 
 @dataclass(slots=True)
 class Cycle:
-    """What one cycle produced: the command and its status array (``gdls_ik.status.STATUS_FIELDS``)."""
+    """What one cycle produced: the command and its status array (``gdls_ik.status.STATUS_FIELDS``).
+
+    ``solved``: the resolver ran this cycle, so the status' σ and λ are this cycle's (otherwise they are the
+    last solved ones). Not a function of ``code``: a rejected joint state reports INVALID_INPUT while the loop
+    still solves on the previous, fresh one.
+    """
 
     qdot: Array
     code: StatusCode
     status: list[float]
+    solved: bool = False
 
 
 @dataclass(slots=True)
@@ -168,9 +176,11 @@ class IkController:
         if q is None or now - self._q_time > config.joint_state_timeout:
             code = max(code, StatusCode.NO_JOINT_STATE)
         target = self._zeros
+        solved = False
         if code == StatusCode.OK:
             try:
                 target, code, scale, error_norm = self._solve(q, self._twist)
+                solved = True
             except InvalidInputError:  # e.g. the eigen-solver did not converge: stop rather than guess
                 code = StatusCode.INVALID_INPUT
         qdot = self.limits.limit_acceleration(self._previous, target, dt)
@@ -182,11 +192,11 @@ class IkController:
         if self._q_rejected:
             code = StatusCode.INVALID_INPUT
         speed = math.sqrt(qdot @ qdot)
-        if not math.isfinite(speed):  # never reached by construction; never publish it either
+        if not math.isfinite(speed + error_norm):  # never reached by construction; never publish it either
             self.counters.non_finite_outputs += 1
-            qdot, speed, code = self._zeros, 0.0, StatusCode.INVALID_INPUT
+            qdot, speed, error_norm, scale, code, solved = self._zeros, 0.0, 0.0, 1.0, StatusCode.INVALID_INPUT, False
         self._previous = qdot
-        return Cycle(qdot, code, pack_status(code, self._sigma, self._damping, error_norm, speed, scale))
+        return Cycle(qdot, code, pack_status(code, self._sigma, self._damping, error_norm, speed, scale), solved)
 
     def _solve(self, q: Array, twist: TwistCommand) -> tuple[Array, StatusCode, float, float]:
         if q is not self._kinematics_of:  # twists often come faster than joint states: FK once per state
@@ -202,6 +212,9 @@ class IkController:
             error = xdot - jac @ qdot
         else:
             solution = self.resolver.solve(jac, xdot)
+            # σ_i, λ_i ≥ 0, so their sum is finite iff each is: one check for the twelve status entries.
+            if not math.isfinite(float(solution.sigma.sum() + solution.damping.sum())):
+                raise InvalidInputError("the resolver returned non-finite singular values or damping")
             self._sigma = solution.sigma
             self._damping = solution.damping
             qdot, error = solution.qdot, solution.cartesian_error

@@ -6,15 +6,17 @@ with a reason and the running loop keeps its old parameters.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 from gdls_ik.exceptions import InvalidParameterError
+from gdls_ik.param_domain import NON_NEGATIVE, POSITIVE, POSITIVE_OR_INF, interval
 from gdls_ik.resolver import DEFAULTS, Resolver
 
 #: Highest loop rate accepted: above it a Python node cannot keep its period anyway.
 MAX_RATE_HZ = 10_000.0
+#: The domain of every loop rate (ik_node's, and sim_arm's and twist_player's).
+RATE = interval(0.0, MAX_RATE_HZ, open_low=True)
 
 
 @dataclass(frozen=True)
@@ -63,13 +65,13 @@ class IkConfig:
     def validated(self) -> IkConfig:
         """Self if every value is in its domain, else :class:`InvalidParameterError` with the reason."""
         self.resolver()  # method, lambda_max, epsilon, gamma_max
-        _check(self.rate_hz, "rate_hz", "in (0, 10000]", lambda v: 0 < v <= MAX_RATE_HZ)
+        RATE.check("rate_hz", self.rate_hz)
         for name in ("command_timeout", "joint_state_timeout", "max_twist_linear", "max_twist_angular"):
-            _check(getattr(self, name), name, "finite and > 0", lambda v: math.isfinite(v) and v > 0)
-        _check(self.joint_limit_margin, "joint_limit_margin", "finite and ≥ 0", lambda v: math.isfinite(v) and v >= 0)
+            POSITIVE.check(name, getattr(self, name))
+        NON_NEGATIVE.check("joint_limit_margin", self.joint_limit_margin)
         # inf is allowed: no bound on ‖q̇‖ / no acceleration limit.
         for name in ("max_joint_velocity", "max_joint_acceleration"):
-            _check(getattr(self, name), name, "> 0 (inf: unbounded)", lambda v: v > 0)
+            POSITIVE_OR_INF.check(name, getattr(self, name))
         return self
 
     def resolver(self) -> Resolver:
@@ -78,8 +80,3 @@ class IkConfig:
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
-
-
-def _check(value: Any, name: str, domain: str, ok: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or not ok(float(value)):
-        raise InvalidParameterError(f"{name} must be {domain}, got {value!r}")

@@ -295,3 +295,60 @@ def test_many_twists_on_one_joint_state_give_the_resolver_solution(irb, rng, met
     controller.set_twist(list(twist), "", 0.02)
     expected = Resolver("dls", lambda_max=0.3).solve(irb.jacobian(GENERIC), twist).qdot
     np.testing.assert_allclose(controller.step(0.02).qdot, expected, rtol=1e-12, atol=1e-13)
+
+
+class _Faulty(Resolver):
+    """A resolver whose numbers break after ``good`` solves (what a LAPACK failure would look like)."""
+
+    def __init__(self, *args, field: str, good: int = 0, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.field, self.good = field, good
+
+    def solve(self, jacobian, xdot):
+        solution = super().solve(jacobian, xdot)
+        if self.good > 0:
+            self.good -= 1
+            return solution
+        broken = getattr(solution, self.field).copy()
+        broken[-1] = math.nan
+        setattr(solution, self.field, broken)
+        return solution
+
+
+@pytest.mark.parametrize("field", ["sigma", "damping", "qdot", "cartesian_error"])
+def test_the_status_is_finite_even_when_the_resolver_is_not(irb, field):
+    controller = make(irb, max_joint_acceleration=math.inf)
+    controller.resolver = _Faulty("gdls", field=field, good=1)
+    feed(controller, GENERIC, [0.05, 0.0, 0.02, 0.0, 0.0, 0.0], 0.0)
+    good = controller.step(0.001)
+    assert good.solved and np.isfinite(good.status).all()
+    feed(controller, GENERIC * 1.01, [0.05, 0.0, 0.02, 0.0, 0.0, 0.0], 0.002)  # a new state: no cached M·Ẋ
+    cycle = controller.step(0.003)
+    assert np.isfinite(cycle.status).all() and np.isfinite(cycle.qdot).all()
+    assert cycle.code == StatusCode.INVALID_INPUT and not cycle.solved and not cycle.qdot.any()
+    status = unpack_status(cycle.status)
+    if field in ("sigma", "damping"):  # the broken σ, λ are not kept: the status shows the last good ones
+        np.testing.assert_array_equal(status["sigma"], unpack_status(good.status)["sigma"])
+        np.testing.assert_array_equal(status["lambda"], unpack_status(good.status)["lambda"])
+    else:  # a non-finite q̇ or ė_x: the last check zeroes the output and counts it
+        assert controller.counters.non_finite_outputs == 1
+        assert status["qdot_norm"] == 0.0 and status["cartesian_error_norm"] == 0.0
+
+
+def test_solved_marks_the_cycles_whose_sigma_is_their_own(irb):
+    """σ in the status of a cycle that did not solve is the last solved one: ``solved`` tells them apart."""
+    controller = make(irb)
+    assert not controller.step(0.0).solved  # no joint state
+    controller.set_joint_state(list(irb.joint_names), list(GENERIC), 0.0)
+    assert not controller.step(0.001).solved  # no twist: STALE_COMMAND
+    controller.set_twist([0.05, 0, 0, 0, 0, 0], "", 0.002)
+    solved = controller.step(0.003)
+    assert solved.solved and solved.code in (StatusCode.OK, StatusCode.DAMPING)
+    with contextlib.suppress(InvalidInputError):  # rejected while the previous state is fresh: still solved on it
+        controller.set_joint_state(list(irb.joint_names), [math.nan] * 6, 0.004)
+    rejected = controller.step(0.005)
+    assert rejected.code == StatusCode.INVALID_INPUT and rejected.solved
+    controller.set_joint_state(list(irb.joint_names), list(GENERIC), 0.5)
+    stale = controller.step(0.5)  # the twist is stale now
+    assert stale.code == StatusCode.STALE_COMMAND and not stale.solved
+    assert unpack_status(stale.status)["sigma_min"] == unpack_status(solved.status)["sigma_min"]
