@@ -112,65 +112,65 @@ irb2000:
       trajectories: [irb2000_1, irb2000_2]
       seed: 1
       date: '2026-12-12'
-      generations_run: 43
-      evaluations: 10793
+      generations_run: 54
+      evaluations: 10999
     cdls:
-      lambda_max: 0.44071107042038604
-      epsilon: 0.9803483451590752
+      lambda_max: 0.4409552147707332
+      epsilon: 0.9628022247653926
       cdls_scope: smallest
-      objective_value: 3.8143948246877324
+      objective_value: 3.8150716728249807
       objective_measure: Σ ∫‖ė_x‖dt (eq. 8, rollouts)
-      peak_joint_velocity: 0.7999264437390248
-      constraint_margin: 7.355626097527157e-05
+      peak_joint_velocity: 0.7999826865134735
+      constraint_margin: 1.7313486526560062e-05
       feasible: true
       max_joint_velocity: 0.8
       trajectories: [irb2000_1, irb2000_2]
       seed: 1
       date: '2026-12-12'
-      generations_run: 100
-      evaluations: 44565
+      generations_run: 34
+      evaluations: 15524
     mdls:
-      lambda_max: 0.44396124208438237
-      epsilon: 0.9950413138017853
-      objective_value: 3.9220994008075527
+      lambda_max: 0.44524299992370486
+      epsilon: 0.9512828152895398
+      objective_value: 3.926705573001416
       objective_measure: Σ ∫‖ė_x‖dt (eq. 8, rollouts)
-      peak_joint_velocity: 0.7999837210537525
-      constraint_margin: 1.6278946247560988e-05
+      peak_joint_velocity: 0.7999510353276199
+      constraint_margin: 4.896467238013624e-05
       feasible: true
       max_joint_velocity: 0.8
       trajectories: [irb2000_1, irb2000_2]
       seed: 1
       date: '2026-12-12'
       generations_run: 100
-      evaluations: 44746
+      evaluations: 44149
     gdls:
-      lambda_max: 0.44811169604028384
-      epsilon: 0.9766865461203936
-      objective_value: 3.8327147112019193
+      lambda_max: 0.44924086366063937
+      epsilon: 0.9436845822842755
+      objective_value: 3.8328892582933776
       objective_measure: Σ ∫‖ė_x‖dt (eq. 8, rollouts)
-      peak_joint_velocity: 0.7999981651710805
-      constraint_margin: 1.8348289195779799e-06
+      peak_joint_velocity: 0.7999976889857474
+      constraint_margin: 2.3110142526316935e-06
       feasible: true
       max_joint_velocity: 0.8
       trajectories: [irb2000_1, irb2000_2]
       seed: 1
       date: '2026-12-12'
       generations_run: 100
-      evaluations: 44727
+      evaluations: 43599
     nakamura:
-      lambda_max: 0.7057297627222096
-      epsilon: 0.99783343556878
-      objective_value: 4.686072082620912
+      lambda_max: 0.7079575799191272
+      epsilon: 0.9932409292744335
+      objective_value: 4.693439399285593
       objective_measure: Σ ∫‖ė_x‖dt (eq. 8, rollouts)
-      peak_joint_velocity: 0.7999962572633909
-      constraint_margin: 3.7427366091913328e-06
+      peak_joint_velocity: 0.799491739967676
+      constraint_margin: 0.0005082600323240705
       feasible: true
       max_joint_velocity: 0.8
       trajectories: [irb2000_1, irb2000_2]
       seed: 1
       date: '2026-12-12'
       generations_run: 100
-      evaluations: 43956
+      evaluations: 42269
     sdls:
       gamma_max: 3.3820611123826967
       objective_value: 4.550196641371377
@@ -182,8 +182,8 @@ irb2000:
       trajectories: [irb2000_1, irb2000_2]
       seed: 1
       date: '2026-12-12'
-      generations_run: 51
-      evaluations: 11022
+      generations_run: 49
+      evaluations: 10012
 amtec:
   static:
     dls:
@@ -295,7 +295,7 @@ amtec:
       seed: 1
       date: '2026-12-12'
       generations_run: 30
-      evaluations: 854
+      evaluations: 895
       warnings: ['the objective is ~0: these candidates damp nothing and still meet Δ, so every such parameter set is optimal
           and these values are one of them (no damping is needed here)']
     cdls:
@@ -316,9 +316,9 @@ amtec:
       warnings: ['the objective is ~0: these candidates damp nothing and still meet Δ, so every such parameter set is optimal
           and these values are one of them (no damping is needed here)']
     mdls:
-      lambda_max: 0.4626688029297322
-      epsilon: 0.005028171206225681
-      objective_value: 4.751820770046434e-15
+      lambda_max: 0.7258411535820554
+      epsilon: 0.00475353627832456
+      objective_value: 4.747267375527837e-15
       objective_measure: Σ ∫‖ė_x‖dt (eq. 8, rollouts)
       peak_joint_velocity: 0.2709383998451051
       constraint_margin: 0.3290616001548949
@@ -327,14 +327,14 @@ amtec:
       trajectories: [amtec_1, amtec_2]
       seed: 1
       date: '2026-12-12'
-      generations_run: 57
-      evaluations: 19748
+      generations_run: 31
+      evaluations: 11010
       warnings: ['the objective is ~0: these candidates damp nothing and still meet Δ, so every such parameter set is optimal
           and these values are one of them (no damping is needed here)']
     gdls:
-      lambda_max: 0.20355535210193026
-      epsilon: 0.005302806134126803
-      objective_value: 4.722977927999062e-15
+      lambda_max: 0.7258411535820554
+      epsilon: 0.00475353627832456
+      objective_value: 4.747267375527837e-15
       objective_measure: Σ ∫‖ė_x‖dt (eq. 8, rollouts)
       peak_joint_velocity: 0.2709383998451051
       constraint_margin: 0.3290616001548949
@@ -343,8 +343,8 @@ amtec:
       trajectories: [amtec_1, amtec_2]
       seed: 1
       date: '2026-12-12'
-      generations_run: 60
-      evaluations: 20962
+      generations_run: 31
+      evaluations: 10869
       warnings: ['the objective is ~0: these candidates damp nothing and still meet Δ, so every such parameter set is optimal
           and these values are one of them (no damping is needed here)']
     nakamura:
@@ -360,7 +360,7 @@ amtec:
       seed: 1
       date: '2026-12-12'
       generations_run: 26
-      evaluations: 7072
+      evaluations: 7140
       warnings: ['the objective is ~0: these candidates damp nothing and still meet Δ, so every such parameter set is optimal
           and these values are one of them (no damping is needed here)']
     sdls:
@@ -375,6 +375,6 @@ amtec:
       seed: 1
       date: '2026-12-12'
       generations_run: 26
-      evaluations: 7033
+      evaluations: 7380
       warnings: ['the objective is ~0: these candidates damp nothing and still meet Δ, so every such parameter set is optimal
           and these values are one of them (no damping is needed here)']
