@@ -169,6 +169,7 @@ class TuneSettings:
             from gdls_ik.tuning.objective import auto_sigma_range  # objective builds on this module
 
             resolved = replace(resolved, sigma_range=auto_sigma_range(robot, resolved))
+            resolved.validate(robot)  # the range it chose (a tiny Δ can push it to inf)
         return resolved
 
     def validate(self, robot: Robot) -> None:
