@@ -13,7 +13,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +24,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from gdls_ik.review.recording import Recording
+from gdls_ik.ros.processes import ros_args, stop_processes
 
 ROOT = Path(__file__).resolve().parents[1]
 _counter = itertools.count()
@@ -94,40 +95,21 @@ class Ros:
         self.context.try_shutdown()
 
 
-def start_node(module: str, parameters: dict[str, Any], domain_id: int, namespace: str = "") -> subprocess.Popen[str]:
-    """``python -m gdls_ik.ros.<module> --ros-args ...`` in its own process on ``domain_id``."""
-    args = [sys.executable, "-m", f"gdls_ik.ros.{module}", "--ros-args"]
-    if namespace:
-        args += ["-r", f"__ns:={namespace}"]
-    for name, value in parameters.items():
-        args += ["-p", f"{name}:={ros_value(value)}"]
+def start_node(
+    module: str, parameters: dict[str, Any], domain_id: int, namespace: str = "", **popen: Any
+) -> subprocess.Popen[str]:
+    """``python -m gdls_ik.ros.<module> --ros-args ...`` in its own process on ``domain_id``; ``popen``: more Popen options."""
+    args = [sys.executable, "-m", f"gdls_ik.ros.{module}", *ros_args((), parameters, namespace)]
     # A file, not a pipe: a node that logs a lot must never block on a full pipe.
     log = tempfile.TemporaryFile("w+")  # noqa: SIM115 - lives as long as the process, closed with it
-    process = subprocess.Popen(args, env=ros_env(domain_id), stdout=log, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    process = subprocess.Popen(args, env=ros_env(domain_id), stdout=log, stderr=subprocess.STDOUT, text=True, cwd=ROOT, **popen)
     process.log = log  # type: ignore[attr-defined]
     return process
 
 
-def ros_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value) if value == value and abs(value) != float("inf") else (".inf" if value > 0 else "-.inf")
-    if isinstance(value, Sequence) and not isinstance(value, str):
-        return "[" + ", ".join(ros_value(float(v)) for v in value) + "]"
-    return str(value)
-
-
 def stop_node(process: subprocess.Popen[str], sig: int = signal.SIGINT, timeout: float = 10.0) -> tuple[int, str]:
-    """Send ``sig`` and wait; returns (exit code, output)."""
-    if process.poll() is None:
-        process.send_signal(sig)
-    try:
-        process.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
-    return process.returncode, output_of(process)
+    """Send ``sig`` and wait (SIGKILL after ``timeout``); returns (exit code, output)."""
+    return stop_processes({"node": process}, sig, timeout)["node"], output_of(process)
 
 
 def output_of(process: subprocess.Popen[str]) -> str:
@@ -135,6 +117,18 @@ def output_of(process: subprocess.Popen[str]) -> str:
     log.flush()
     log.seek(0)
     return log.read()
+
+
+def stopped_at(commands: list[tuple[float, Any]], settle: int = 3) -> float | None:
+    """When a stream of (receive time, q̇) stopped for good: its first zero after the last moving command, once
+    ``settle`` zeros have followed; None before that.
+
+    Not simply the first zero: if this process stalls for a command timeout between two twists, the node
+    rightly publishes zeros meanwhile, then moves again on the late twist, and those zeros arrive first.
+    """
+    moving = [t for t, qdot in commands if qdot.any()]
+    zeros = [t for t, qdot in commands if not qdot.any() and (not moving or t > moving[-1])]
+    return zeros[0] if len(zeros) >= settle else None
 
 
 def check_stops(recording: Recording, namespace: str, timeout: float, period: float) -> int:
@@ -157,3 +151,85 @@ def check_stops(recording: Recording, namespace: str, timeout: float, period: fl
         late = max(0.0, times[k] - times[k - 1] - period)
         assert times[k] - received <= timeout + period + late + tolerance
     return len(stops)
+
+
+# -- the review of a real closed-loop run against the offline study ------------------------------------------
+#: Pose and command delays (steps) of the offline bracket: 0..3, three periods of DDS jitter and scheduling.
+BRACKET_DELAYS = range(4)
+#: Beyond this the run is not a latency effect any more: a node hung (the arm stops after 0.1 s without commands).
+MAX_STALL = 1.0
+#: What the cycles' status is held to: λ_i(σ) of the named method, exactly (the same code, rounding apart).
+DAMPING_TOLERANCE = 1e-9
+
+
+def loop_stall(recording: Recording, dt: float) -> float:
+    """How long the loop stood still beyond the bracket's delays (s): the longest gap between consecutive twists,
+    joint states or ik_node cycles while the trajectory ran, less ``max(BRACKET_DELAYS)`` periods."""
+    import numpy as np
+
+    twists = recording.topics["/twist_cmd"].times(recording.origin_ns)
+    start, end = twists.min(), twists.max()
+    longest = 0.0
+    for name in ("/twist_cmd", "/joint_states", "/joint_velocity_cmd"):
+        times = np.sort(recording.topics[name].times(recording.origin_ns))
+        times = times[(times >= start) & (times <= end)]
+        longest = max(longest, float(np.diff(times).max(initial=0.0)))
+    return max(0.0, longest - max(BRACKET_DELAYS) * dt)
+
+
+def reference_speed(robot: Any, trajectory: Any) -> float:
+    """The largest speed of the trajectory's reference point (m/s)."""
+    import numpy as np
+
+    p_d = trajectory.reference(robot).at(np.arange(trajectory.steps + 1) * trajectory.dt)[0]
+    return float(np.linalg.norm(np.diff(p_d, axis=0), axis=1).max() / trajectory.dt)
+
+
+def check_against_bracket(got: Any, offline: list[Any], stall: float, speed: float, max_joint_velocity: float) -> None:
+    """``got`` (recorded metrics) within the ``offline`` bracket, widened by what a stall of ``stall`` s explains.
+
+    The bracket: the study's rollout with every pose and command delay of BRACKET_DELAYS, ±5 % for delays that
+    vary between its constant ones. A stall of s seconds (measured on the recording by loop_stall) adds at most:
+    - to the max position error, speed·s: the reference runs on while the arm stands;
+    - to ∫‖ė_x‖dt, (speed + peak ‖ė_x‖)·s: the cycles that did not run miss at most peak·s, and the CLIK gain K
+      turns the extra error into an extra twist K·speed·s decaying as e^{−Kt}, whose integral is speed·s
+      (‖ė_x‖ ≤ ‖Ẋ‖);
+    - to the peak ‖q̇‖, up to Δ: that extra twist may meet ik_node's scaling.
+    """
+    assert stall <= MAX_STALL, f"the loop stood still for {stall:.2f} s: a node hung, that is no latency effect"
+    low = {
+        k: min(getattr(m, k) for m in offline) for k in ("max_position_error_mm", "peak_qdot_norm", "integral_cartesian_error")
+    }
+    high = {k: max(getattr(m, k) for m in offline) for k in low}
+    peak_error = max(m.peak_cartesian_error for m in offline)
+    bounds = {
+        "max_position_error_mm": (
+            0.95 * low["max_position_error_mm"],
+            1.05 * high["max_position_error_mm"] + 1000 * speed * stall,
+        ),
+        "peak_qdot_norm": (
+            0.95 * low["peak_qdot_norm"],
+            max(1.05 * high["peak_qdot_norm"], max_joint_velocity * (1 + 1e-9) if stall else 0.0),
+        ),
+        "integral_cartesian_error": (
+            0.95 * low["integral_cartesian_error"] - (speed + peak_error) * stall,
+            1.05 * high["integral_cartesian_error"] + (speed + peak_error) * stall,
+        ),
+    }
+    for key, (lower, upper) in bounds.items():
+        value = getattr(got, key)
+        assert lower <= value <= upper, (key, value, (lower, upper), f"stall {stall:.3f} s")
+
+
+def check_damping_law(recording: Recording, resolver: Any) -> int:
+    """Every cycle that solved reported λ_i = the resolver's λ(σ_i): the method and its parameters, independent
+    of timing (what the bracket cannot tell apart, e.g. ε halved, this does). Returns the cycles checked."""
+    import numpy as np
+
+    from gdls_ik.status import StatusCode, unpack_status
+
+    status = unpack_status(np.array([m.data for m in recording.messages("/ik_node/status")]))
+    solved = np.isin(status["code"], [StatusCode.OK, StatusCode.DAMPING, StatusCode.VELOCITY_LIMITED, StatusCode.JOINT_LIMIT])
+    sigma, damping = status["sigma"][solved], status["lambda"][solved]
+    np.testing.assert_allclose(damping, resolver.damping(sigma), rtol=DAMPING_TOLERANCE, atol=DAMPING_TOLERANCE)
+    return int(solved.sum())

@@ -7,19 +7,20 @@ import time
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Twist, TwistStamped
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
-from ros_support import Ros, check_stops
+from ros_support import Ros, check_stops, stopped_at
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from gdls_ik import Resolver, load_robot
 from gdls_ik.review import read_recording
-from gdls_ik.ros.conversions import twist_message
+from gdls_ik.ros.conversions import pose_message, twist_message
 from gdls_ik.ros.ik_node import IkNode
 from gdls_ik.status import StatusCode, unpack_status
 
@@ -168,17 +169,18 @@ def test_stale_command_gives_zeros_within_timeout_plus_one_period_every_time(ros
             probe.twist(twist)
             ros.spin_for(0.005)
         probe.joint_state(GENERIC)
+        last_twist = time.monotonic()  # before the publish: a stall right after it must not shorten the delay
         probe.twist(twist)
-        last_twist = time.monotonic()
         probe.commands.clear()
-        assert ros.spin_until(lambda: any(not c.any() for _, c in probe.commands), timeout=1.0), "never stopped"
-        first_zero = next(t for t, c in probe.commands if not c.any())
+        assert ros.spin_until(lambda: stopped_at(probe.commands) is not None, timeout=2.0), "never stopped"
+        first_zero = stopped_at(probe.commands)
         delays.append(first_zero - last_twist)
         ros.spin_for(2 * period)
         assert not any(c.any() for t, c in probe.commands if t >= first_zero)  # zeros from then on
         assert unpack_status(probe.status[-1])["code"] == StatusCode.STALE_COMMAND
-    # End to end (two DDS hops and this process's scheduling): a coarse check, far below 2 × command_timeout.
-    assert max(delays) <= timeout + period + 0.06, f"stop delays (s): {np.round(delays, 4)}"
+    # End to end (two DDS hops, this process's scheduling on a possibly loaded machine): only a bound a broken
+    # timeout fails; the period-exact check is check_stops, on the node's own clock.
+    assert max(delays) < 5 * timeout, f"stop delays (s): {np.round(delays, 4)}"
     assert min(delays) >= timeout
     node.close()
     assert check_stops(read_recording(tmp_path / "stale.mcap"), ros.namespace, timeout, period) == trials
@@ -196,7 +198,23 @@ def _fuzz_twists(rng: np.random.Generator, count: int) -> list[list[float]]:
     return out
 
 
+def _fuzz_stamp(rng: np.random.Generator, message) -> None:
+    """Any header stamp a Time holds: before 1970, the largest, zero, a valid one (MCAP stores uint64 times)."""
+    choices = [(-1, 0), (-(2**31), 0), (2**31 - 1, 2**32 - 1), (0, 0)]
+    if rng.random() < 0.5:
+        sec, nanosec = choices[rng.integers(len(choices))]
+    else:
+        sec, nanosec = int(rng.integers(-(2**31), 2**31)), int(rng.integers(0, 2**32))
+    message.header.stamp.sec, message.header.stamp.nanosec = sec, nanosec
+
+
 def _fuzz_joint_state(rng: np.random.Generator) -> JointState:
+    message = _fuzz_joint_state_body(rng)
+    _fuzz_stamp(rng, message)
+    return message
+
+
+def _fuzz_joint_state_body(rng: np.random.Generator) -> JointState:
     kind = rng.integers(8)
     names = list(NAMES)
     positions = rng.uniform(-3, 3, size=6).tolist()
@@ -222,40 +240,59 @@ def _fuzz_joint_state(rng: np.random.Generator) -> JointState:
     return JointState(name=names, position=positions)
 
 
-def test_fuzzed_inputs_never_give_non_finite_output_nor_kill_the_node(ros, rng):
-    node = ik_node(ros, rate_hz=1000.0, trigger="twist", max_joint_acceleration=1e3)
+def test_fuzzed_inputs_never_give_non_finite_output_nor_kill_the_node(ros, rng, tmp_path):
+    """Recording on: every input also goes through the recorder (header stamps MCAP cannot store included)."""
+    recording = {"recording.enabled": True, "recording.folder": str(tmp_path), "recording.file": "fuzz.mcap"}
+    node = ik_node(ros, rate_hz=1000.0, trigger="twist", max_joint_acceleration=1e3, **recording)
     probe = Probe(ros)
     outputs: list[np.ndarray] = []
     probe.node.create_subscription(Float64MultiArray, "joint_velocity_cmd", lambda m: outputs.append(np.array(m.data)), 1000)
+    pose_pub = probe.node.create_publisher(PoseStamped, "ee_pose", 1000)
     probe.wait_matched(ros)
+    assert ros.spin_until(lambda: pose_pub.get_subscription_count() > 0)
     twists = _fuzz_twists(rng, 5000)
-    valid = serialize_message(JointState(name=NAMES, position=GENERIC.tolist()))
-    sent = 0
+    pose = pose_message(load_robot("irb2000").forward(GENERIC), "base_link", 0)
+    sent = valid_states = 0
     for k in range(1000):  # 1000 rounds of 10 inputs = 10 000, plus the valid states that keep the loop alive
         for j in range(5):
             probe.twist(twists[5 * k + j])
         for _ in range(3):
             probe.state_pub.publish(_fuzz_joint_state(rng))
+        valid = JointState(name=NAMES, position=GENERIC.tolist())
+        _fuzz_stamp(rng, valid)
+        valid = serialize_message(valid)
         if k % 2:  # undecodable CDR on the twist topic (Fast DDS refuses payloads above Twist's fixed 52 bytes)
             probe.twist_pub.publish(rng.bytes(int(rng.integers(0, 53))))
         else:
             probe.state_pub.publish(valid[: int(rng.integers(0, len(valid)))])  # a truncated joint state
         probe.state_pub.publish(valid)
+        _fuzz_stamp(rng, pose)
+        pose_pub.publish(pose)  # recorded only
         sent += 10
+        valid_states += 1
         assert ros.spin_until(lambda s=sent: node.messages_received >= s, timeout=5.0), "the node stopped receiving"
     assert sent >= 10_000
     ros.spin_for(0.05)
     assert len(outputs) > 5000
     stacked = np.array(outputs)
     assert stacked.shape[1] == 6 and np.isfinite(stacked).all()
-    assert np.isfinite(np.array(probe.status)).all()
+    assert len(probe.status) > 5000 and all(np.isfinite(s).all() for s in probe.status)  # every published value
     counters = node.controller.counters
     assert counters.rejected_twists > 1000 and counters.rejected_joint_states > 1000 and counters.non_finite_outputs == 0
+    # every decodable state reached the controller, whatever its stamp: 3 fuzzed and 1 valid a round (a truncated
+    # one may decode too); recording them never cost one
+    assert counters.joint_states >= 4 * valid_states
+    assert node.recorder is not None and node.recorder.error is None
     # still alive and correct afterwards
     probe.commands.clear()
     keep_feeding(probe, ros, np.append(GENERIC[[3, 0, 5, 1, 4, 2]], 0.0), [0.05, 0, 0, 0, 0, 0], 0.2)
     expected = Resolver("gdls").solve(load_robot("irb2000").jacobian(GENERIC), np.array([0.05, 0, 0, 0, 0, 0])).qdot
     np.testing.assert_allclose(settled(probe, ros), expected, atol=1e-12)
+    node.close()
+    recorded = read_recording(tmp_path / "fuzz.mcap")
+    assert recorded.complete and recorded.topics[f"{ros.namespace}/ee_pose"].count == 1000
+    statuses, _ = recorded.decode(recorded.topics[f"{ros.namespace}/ik_node/status"])
+    assert len(statuses) > 5000 and np.isfinite(np.array([m.data for m in statuses])).all()
 
 
 def test_invalid_parameter_is_rejected_and_the_old_value_kept(ros, irb):
@@ -306,3 +343,49 @@ def test_no_joint_state_means_zeros(ros):
     assert ros.spin_until(lambda: len(probe.commands) > 5 and len(probe.status) > 5)
     assert not any(c.any() for _, c in probe.commands)
     assert unpack_status(probe.status[-1])["code"] == StatusCode.NO_JOINT_STATE
+
+
+def test_diagnostics_min_sigma_counts_only_the_cycles_that_solved(ros, irb):
+    """STALE_COMMAND cycles report the last solved σ (zeros before the first solve): counting them would show a
+    σ_min of a configuration the arm may have left long ago, or 0."""
+    ik_node(ros, rate_hz=200.0, diagnostics_period=0.1)
+    probe = Probe(ros)
+    reports: list[dict[str, str]] = []
+    probe.node.create_subscription(
+        DiagnosticArray, "/diagnostics", lambda m: reports.append({v.key: v.value for v in m.status[0].values}), 10
+    )
+    probe.wait_matched(ros)
+
+    def report_while(feed, predicate) -> dict[str, str]:
+        """The first diagnostics report from now on that satisfies ``predicate``, calling ``feed`` meanwhile."""
+        reports.clear()
+
+        def found() -> bool:
+            feed()
+            ros.spin_for(0.01)
+            return any(predicate(r) for r in reports)
+
+        assert ros.spin_until(found, 5.0), reports[-3:]
+        return next(r for r in reports if predicate(r))
+
+    def stale_only(r: dict[str, str]) -> bool:
+        return int(r["cycles"]) > 0 and r["cycles_stale_command"] == r["cycles"]
+
+    def solved_only(r: dict[str, str]) -> bool:
+        held = ("stale_command", "no_joint_state", "invalid_input")
+        return int(r["cycles"]) > 0 and all(r[f"cycles_{name}"] == "0" for name in held)
+
+    assert report_while(lambda: probe.joint_state(GENERIC), stale_only)["min_sigma"] == "n/a"  # nothing solved yet
+    near = GENERIC.copy()
+    near[4] = 0.02  # q5 ≈ 0: the wrist singularity
+    near_sigma = Resolver("gdls").solve(irb.jacobian(near), np.zeros(6)).sigma[-1]
+    assert near_sigma < 0.1 * Resolver("gdls").solve(irb.jacobian(GENERIC), np.zeros(6)).sigma[-1]
+
+    def near_and_moving() -> None:
+        probe.joint_state(near)
+        probe.twist([0.01, 0, 0, 0, 0, 0])
+
+    assert float(report_while(near_and_moving, solved_only)["min_sigma"]) == pytest.approx(near_sigma, rel=1e-5)
+    # no more twists: the status holds the last solved σ, diagnostics do not count it
+    assert report_while(lambda: probe.joint_state(near), stale_only)["min_sigma"] == "n/a"
+    assert unpack_status(probe.status[-1])["sigma_min"] == pytest.approx(near_sigma, rel=1e-9)

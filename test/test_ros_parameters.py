@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 import yaml
-from ros_support import ROOT, Ros
+from ros_support import ROOT, Ros, next_domain_id, output_of, ros_env, start_node, stop_node
 
 from gdls_ik.ros import ik_node, sim_arm, twist_player
 from gdls_ik.ros.ik_node import IkNode
@@ -50,3 +52,50 @@ def test_params_file_then_tuned_file_then_overrides(tmp_path: Path):
         assert config.rate_hz == 100.0 and node.get_parameter("recording.folder").value == "runs"
     finally:
         ros.close()
+
+
+#: (node, parameters, the start of the one-line reason): each must refuse to start, not trace back or spin.
+BAD_STARTS = [
+    ("sim_arm", {"rate_hz": 0.0}, "rate_hz must be in (0, 10000]"),
+    ("sim_arm", {"command_timeout": -0.1}, "command_timeout must be finite and > 0"),
+    ("sim_arm", {"robot": ""}, "set robot"),
+    ("sim_arm", {"executor": "multi"}, "executor must be one of events, single"),
+    ("twist_player", {"rate_hz": 0.0}, "rate_hz must be in (0, 10000]"),
+    ("twist_player", {"pose_timeout": 0.0}, "pose_timeout must be finite and > 0"),
+    ("twist_player", {"start_delay": float("nan")}, "start_delay must be finite and ≥ 0"),
+    ("ik_node", {"rate_hz": 0.0}, "rate_hz must be in (0, 10000]"),
+    ("ik_node", {"diagnostics_period": 0.0}, "diagnostics_period must be in [0.01, 3600]"),
+    ("ik_node", {"recording.flush_period": -1.0}, "recording.flush_period must be in [0.01, 3600]"),
+    ("ik_node", {"qos_depth": 0}, "qos_depth must be an integer in [1, 10000]"),
+    ("ik_node", {"recording.compression": "zstdd"}, "recording.compression must be one of zstd, lz4, none"),
+    ("ik_node", {"recording.chunk_size": 0}, "recording.chunk_size must be an integer in [1,"),
+    ("ik_node", {"trigger": "sometimes"}, "trigger must be one of timer, twist"),
+    ("ik_node", {"lambda_max": -0.5}, "lambda_max must be"),
+]
+
+
+def test_a_bad_start_parameter_is_refused_in_one_line_with_exit_code_2(tmp_path):
+    # All at once: each process spends its second importing rclpy, not checking.
+    processes = []
+    for k, (node, parameters, _) in enumerate(BAD_STARTS):
+        if node == "ik_node":  # should the check be missed, no recording lands in the source tree
+            parameters = {**parameters, "recording.folder": str(tmp_path / str(k))}
+        processes.append(start_node(node, parameters, next_domain_id()))
+    for (node, parameters, reason), process in zip(BAD_STARTS, processes, strict=True):
+        try:
+            code = process.wait(timeout=60)
+        finally:
+            stop_node(process)
+        output = output_of(process)
+        lines = [line for line in output.splitlines() if "[gdls_ik]" in line]
+        assert code == 2, (node, parameters, output)
+        assert "Traceback" not in output, output
+        assert len(lines) == 1 and lines[0].startswith(f"[gdls_ik] cannot start: {reason}"), (node, parameters, output)
+
+
+def test_unparseable_ros_args_are_refused_in_one_line():
+    args = [sys.executable, "-m", "gdls_ik.ros.sim_arm", "--ros-args", "-p", "rate_hz:="]
+    done = subprocess.run(args, env=ros_env(next_domain_id()), capture_output=True, text=True, timeout=60, check=False)
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    (line,) = [line for line in done.stderr.splitlines() if "[gdls_ik]" in line]
+    assert line.startswith("[gdls_ik] cannot start: bad --ros-args:") and "'-p rate_hz:='" in line, done.stderr

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import resource
 import signal
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, Twist
 from mcap.reader import NonSeekingReader, make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rclpy.serialization import deserialize_message
-from ros_support import Ros, start_node, stop_node
+from rclpy.serialization import deserialize_message, serialize_message
+from ros_support import Ros, output_of, start_node, stop_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -20,6 +24,7 @@ from gdls_ik.review import read_recording
 from gdls_ik.ros.conversions import pose_message, twist_message
 from gdls_ik.ros.ik_node import IkNode
 from gdls_ik.ros.msg_definitions import message_definition
+from gdls_ik.ros.recorder import McapRecorder
 from gdls_ik.status import STATUS_FIELDS, StatusCode
 
 NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
@@ -184,12 +189,12 @@ def _streamed(messages: list) -> list[int]:
     return [round(m.linear.x * 1e4) for m in messages if m.linear.y != WARMUP]
 
 
-def _start_recording_node(ros: Ros, tmp_path, name: str):
+def _start_recording_node(ros: Ros, tmp_path, name: str, flush_period: float = 0.5):
     parameters = {
         "recording.folder": str(tmp_path),
         "recording.file": name,
         "rate_hz": 200.0,
-        "recording.flush_period": 0.5,
+        "recording.flush_period": flush_period,
         "qos_depth": DEPTH,
     }
     return start_node("ik_node", parameters, ros.domain_id, ros.namespace)
@@ -212,7 +217,10 @@ def test_sigint_and_sigterm_finish_the_file(ros, tmp_path, sig):
 
 
 def test_sigkilled_run_is_readable_up_to_its_last_second(ros, tmp_path):
-    process = _start_recording_node(ros, tmp_path, "killed.mcap")
+    """A SIGKILL loses what the node did since its last flush. That is one flush period of the node's time, and
+    the node may run late on a loaded machine (stalls of 0.2–0.4 s seen): with a 0.25 s period, "at most the
+    last second" leaves 0.75 s for that. That nothing is missing before the tear is exact: no sequence gap."""
+    process = _start_recording_node(ros, tmp_path, "killed.mcap", flush_period=0.25)
     times, _ = _twist_stream(ros, 2.5)
     killed_at, killed_wall = time.monotonic(), time.time()
     process.kill()
@@ -222,18 +230,135 @@ def test_sigkilled_run_is_readable_up_to_its_last_second(ros, tmp_path):
     topic = f"{ros.namespace}/twist_cmd"
     kept = set(_streamed(recording.messages(topic)))
     must_have = {k for k, t in enumerate(times) if t < killed_at - 1.0}
-    assert len(must_have) > 250
+    assert len(must_have) > 100  # not vacuous (fewer than the 300 of 2.5 s when this process ran late)
     assert must_have <= kept, f"lost {sorted(must_have - kept)[:10]}..."
     assert recording.metadata["robot"] == "irb2000"
     commands = recording.topics[f"{ros.namespace}/joint_velocity_cmd"].times()  # wall-clock s, file order
     assert len(commands) > 200 and commands[-1] >= killed_wall - 1.0  # the node's own output: at most 1 s lost
-    assert np.diff(commands).max() < 0.2  # and no hole before that
     # the plain mcap way on a torn file (docs/recording.md): non-seeking reader, file order
+    sequences: dict[str, list[int]] = {}
     with open(tmp_path / "killed.mcap", "rb") as stream:
-        seen = 0
         try:
-            for _schema, channel, _message in NonSeekingReader(stream, validate_crcs=False).iter_messages(log_time_order=False):
-                seen += channel.topic == topic
+            for _schema, channel, message in NonSeekingReader(stream, validate_crcs=False).iter_messages(log_time_order=False):
+                sequences.setdefault(channel.topic, []).append(message.sequence)
         except Exception:  # noqa: BLE001 - the torn end
             pass
-    assert seen == recording.topics[topic].count
+    assert len(sequences[topic]) == recording.topics[topic].count
+    for name, numbers in sequences.items():  # each channel's messages numbered 1, 2, …: no hole before the tear
+        assert numbers == list(range(1, len(numbers) + 1)), name
+
+
+#: (sec, nanosec) header stamps: before 1970 (MCAP's times are uint64), the largest a Time holds, zero, tiny.
+STAMPS = [(-1, 0), (-(2**31), 999_999_999), (2**31 - 1, 2**32 - 1), (0, 0), (0, 1)]
+
+
+def _expected_publish_time(sec: int, nanosec: int, log_time: int) -> int:
+    stamp = sec * 1_000_000_000 + nanosec
+    return stamp if stamp > 0 else log_time
+
+
+def test_header_stamps_mcap_cannot_hold_stop_neither_the_node_nor_its_input(ros, tmp_path):
+    """A PoseStamped or JointState stamped before 1970 once crashed the recorder (struct.error) and the node."""
+    node = ros.add(
+        IkNode(
+            overrides={"rate_hz": 200.0, "recording.folder": str(tmp_path), "recording.file": "stamps.mcap"},
+            **ros.kwargs(),
+        )
+    )
+    probe = ros.node("probe")
+    twist_pub = probe.create_publisher(Twist, "twist_cmd", 10)
+    state_pub = probe.create_publisher(JointState, "joint_states", 10)
+    pose_pub = probe.create_publisher(PoseStamped, "ee_pose", 10)
+    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in (twist_pub, state_pub, pose_pub)))
+    robot = load_robot("irb2000")
+    pose_channel = node._channels["ee_pose"]
+    for k, (sec, nanosec) in enumerate(STAMPS):
+        q = np.array(Q) + 0.01 * k  # each state distinct: the node must be using this very one
+        state = JointState(name=NAMES, position=q.tolist())
+        pose = pose_message(robot.forward(q), "base_link", 0)
+        for message in (state, pose):
+            message.header.stamp.sec, message.header.stamp.nanosec = sec, nanosec
+        state_pub.publish(state)
+        pose_pub.publish(pose)
+        twist_pub.publish(twist_message([0.01, 0, 0, 0, 0, 0]))
+        assert ros.spin_until(lambda k=k: node.recorder.counts[pose_channel] > k and node.messages_received >= 2 * (k + 1))
+        np.testing.assert_array_equal(node.controller.joint_positions, q)
+    ros.spin_for(0.05)
+    counters = node.controller.counters
+    assert counters.joint_states == len(STAMPS) and counters.rejected_joint_states == 0
+    assert node.recorder is not None and node.recorder.error is None
+    node.close()
+    recording = read_recording(tmp_path / "stamps.mcap")
+    assert recording.complete
+    for topic in ("joint_states", "ee_pose"):
+        stored = recording.topics[f"{ros.namespace}/{topic}"]
+        expected = [_expected_publish_time(s, n, t) for (s, n), t in zip(STAMPS, stored.log_times, strict=True)]
+        assert list(stored.publish_times) == expected, topic
+    commands, _ = recording.decode(recording.topics[f"{ros.namespace}/joint_velocity_cmd"])
+    assert any(np.any(m.data) for m in commands)  # the loop ran on those states
+
+
+def _fds_to(path: str) -> int:
+    """How many of this process's file descriptors point at ``path``."""
+    return _fds_of("self", path)
+
+
+def _fds_of(pid: int | str, path: str) -> int:
+    count = 0
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        with contextlib.suppress(OSError):
+            count += os.readlink(fd) == path
+    return count
+
+
+def test_a_failing_recorder_closes_its_file_and_keeps_the_first_error():
+    before = _fds_to("/dev/full")
+    recorder = McapRecorder("/dev/full")  # every write reaching the device fails: ENOSPC
+    channel = recorder.add_channel("/twist_cmd", "geometry_msgs/msg/Twist")
+    assert _fds_to("/dev/full") == before + 1
+    recorder.write(channel, serialize_message(twist_message([0.1, 0, 0, 0, 0, 0])))
+    recorder.flush()
+    assert recorder.closed and "No space left" in recorder.error
+    assert _fds_to("/dev/full") == before  # the handle is gone, not left open until the process ends
+    first = recorder.error
+    recorder.write(channel, b"\0" * 52)  # ignored, no exception
+    recorder.close()
+    assert recorder.error == first
+
+
+def test_a_recording_that_fails_mid_run_is_closed_and_reported_and_control_goes_on(ros, tmp_path):
+    """A file-size limit (what a full disk does, per process) makes the writes fail with EFBIG after a while."""
+    process = _start_recording_node(ros, tmp_path, "limited.mcap")
+    path = str(tmp_path / "limited.mcap")
+    limit = 40 * 1024  # above the header, metadata and first chunks; reached after ~1 s of streaming
+    resource.prlimit(process.pid, resource.RLIMIT_FSIZE, (limit, limit))  # Python ignores SIGXFSZ: write() fails
+    try:
+        probe = ros.node("probe")
+        twist_pub = probe.create_publisher(Twist, "twist_cmd", DEPTH)
+        state_pub = probe.create_publisher(JointState, "joint_states", DEPTH)
+        commands: list[float] = []
+        probe.create_subscription(Float64MultiArray, "joint_velocity_cmd", lambda m: commands.append(abs(m.data[0])), 100)
+
+        def stream(seconds: float) -> None:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                twist_pub.publish(twist_message([0.05, 0, 0, 0, 0, 0]))
+                state_pub.publish(JointState(name=NAMES, position=Q))
+                ros.spin_for(0.005)
+
+        def failed() -> bool:
+            stream(0.05)
+            return "recording stopped" in output_of(process)
+
+        assert ros.spin_until(failed, 30.0), output_of(process)
+        assert _fds_of(process.pid, path) == 0, "the failed recording's file is still open"
+        commands.clear()
+        stream(0.5)
+        assert len(commands) > 20 and commands[-1] > 0  # still controlling
+    finally:
+        code, output = stop_node(process)
+    assert code == 0, output
+    assert "incomplete" in output and "recording finished" not in output, output
+    recording = read_recording(path)
+    assert not recording.complete and recording.topics[f"{ros.namespace}/twist_cmd"].count > 0
+    assert Path(path).stat().st_size <= limit

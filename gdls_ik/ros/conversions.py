@@ -9,8 +9,6 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, Twist
 from numpy.typing import NDArray
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from gdls_ik.quaternion import quaternion_to_rotation, rotation_to_quaternion
 
@@ -32,30 +30,8 @@ def twist_message(values: Sequence[float], message: Twist | None = None) -> Twis
     return message
 
 
-def float64_array(values: Sequence[float], label: str = "") -> Float64MultiArray:
-    """A Float64MultiArray; a ``label`` describes its one dimension (``layout.dim[0]``)."""
-    message = Float64MultiArray()
-    if label:
-        message.layout.dim = [MultiArrayDimension(label=label, size=len(values), stride=len(values))]
-    message.data = [float(v) for v in values]
-    return message
-
-
 def stamp(nanoseconds: int) -> Time:
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
-
-
-def stamp_ns(time: Time) -> int:
-    return time.sec * 1_000_000_000 + time.nanosec
-
-
-def joint_state_message(names: Sequence[str], q: Array, qdot: Array, nanoseconds: int) -> JointState:
-    message = JointState()
-    message.header.stamp = stamp(nanoseconds)
-    message.name = list(names)
-    message.position = q.tolist()
-    message.velocity = qdot.tolist()
-    return message
 
 
 def pose_message(pose: Array, frame_id: str, nanoseconds: int) -> PoseStamped:

@@ -30,19 +30,21 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from gdls_ik.controller import IkController
-from gdls_ik.exceptions import GdlsIkError, InvalidInputError, RobotModelError
+from gdls_ik.exceptions import GdlsIkError, InvalidInputError
 from gdls_ik.ik_config import IkConfig
-from gdls_ik.robot import Robot, load_robot
+from gdls_ik.param_domain import integer, interval, one_of
 from gdls_ik.ros.cdr import Float64ArrayEncoder, JointStateDecoder, decode_twist
 from gdls_ik.ros.conversions import stamp, twist_values
 from gdls_ik.ros.msg_definitions import type_name
-from gdls_ik.ros.recorder import FORMAT_VERSION, McapRecorder, recording_file_name, started_at
-from gdls_ik.ros.runtime import EXECUTORS, Param, declare, main_for
+from gdls_ik.ros.recorder import COMPRESSION, FORMAT_VERSION, McapRecorder, recording_file_name, started_at
+from gdls_ik.ros.runtime import EXECUTOR, EXECUTORS, Param, declare, main_for, robot_from_parameters
 from gdls_ik.status import STATUS_FIELDS, STATUS_LABEL, StatusCode
 
 _IK = IkConfig()
 #: IK parameters that may change at runtime (validated as one set by IkConfig before use).
 DYNAMIC = tuple(n for n in IkConfig.names() if n != "rate_hz")
+#: Timer periods: a shorter one turns the timer into a busy loop.
+_PERIOD = interval(0.01, 3600.0)
 PARAMETERS: tuple[Param, ...] = (
     Param("robot", "irb2000", "built-in robot name or robot YAML/URDF path (ignored when robot_description is set)"),
     Param("robot_description", "", "URDF text; needs base_link and tip_link"),
@@ -56,7 +58,9 @@ PARAMETERS: tuple[Param, ...] = (
     Param("gamma_max", _IK.gamma_max, "γ_max of sdls (rad/s)", read_only=False),
     Param("max_joint_velocity", _IK.max_joint_velocity, "Δ: bound on ‖q̇‖, output scaled to it (rad/s)", read_only=False),
     Param("rate_hz", _IK.rate_hz, "control rate (Hz)"),
-    Param("trigger", "timer", "timer: one cycle per 1/rate_hz; twist: also one cycle per received twist"),
+    Param(
+        "trigger", "timer", "timer: one cycle per 1/rate_hz; twist: also one per received twist", domain=one_of("timer", "twist")
+    ),
     Param("command_timeout", _IK.command_timeout, "twist older than this is stale: ramp to zero (s)", read_only=False),
     Param("joint_state_timeout", _IK.joint_state_timeout, "joint state older than this is stale (s)", read_only=False),
     Param("joint_limit_margin", _IK.joint_limit_margin, "no motion further into this margin (rad or m)", read_only=False),
@@ -64,16 +68,18 @@ PARAMETERS: tuple[Param, ...] = (
     Param("max_twist_linear", _IK.max_twist_linear, "twists with ‖v‖ above this are rejected (m/s)", read_only=False),
     Param("max_twist_angular", _IK.max_twist_angular, "twists with ‖ω‖ above this are rejected (rad/s)", read_only=False),
     Param("twist_stamped", False, "subscribe TwistStamped (frame_id: base_frame or tool_frame) instead of Twist"),
-    Param("qos_depth", 10, "history depth of the subscriptions (reliable, keep last)"),
-    Param("diagnostics_period", 1.0, "period of the /diagnostics summary (s)"),
-    Param("executor", "events", f"rclpy executor: {', '.join(EXECUTORS)}"),
+    Param("qos_depth", 10, "history depth of the subscriptions (reliable, keep last)", domain=integer(1, 10_000)),
+    Param("diagnostics_period", 1.0, "period of the /diagnostics summary (s)", domain=_PERIOD),
+    Param("executor", "events", f"rclpy executor: {', '.join(EXECUTORS)}", domain=EXECUTOR),
     Param("recording.enabled", True, "record the run to MCAP"),
     Param("recording.folder", "runs", "folder of the recordings"),
     Param("recording.file", "", "file name (default <robot>_<method>_<UTC time>.mcap)"),
     Param("recording.trajectory", "", "trajectory name stored in the metadata (set by the demo)"),
-    Param("recording.flush_period", 0.5, "close the chunk and flush this often: a SIGKILL loses at most this (s)"),
-    Param("recording.chunk_size", 65536, "chunk size before compression (bytes)"),
-    Param("recording.compression", "zstd", "zstd, lz4 or none"),
+    Param(
+        "recording.flush_period", 0.5, "close the chunk and flush this often: a SIGKILL loses at most this (s)", domain=_PERIOD
+    ),
+    Param("recording.chunk_size", 65536, "chunk size before compression (bytes)", domain=integer(1, 1 << 30)),
+    Param("recording.compression", "zstd", "zstd, lz4 or none", domain=one_of(*COMPRESSION)),
 )
 _WARN_EVERY = 1.0  # s, throttle of the rejected-input warnings
 
@@ -85,13 +91,9 @@ class IkNode(Node):
         super().__init__("ik_node", **node_kwargs)
         values = declare(self, PARAMETERS, overrides)
         self.values = values
-        self.robot = self._load_robot(values)
+        self.robot = robot_from_parameters(values)
         config = IkConfig(**{name: values[name] for name in IkConfig.names()}).validated()
         self.controller = IkController(self.robot, config, base_frame=values["base_frame"], tool_frame=values["tool_frame"])
-        if values["trigger"] not in ("timer", "twist"):
-            raise GdlsIkError(f"trigger must be 'timer' or 'twist', got {values['trigger']!r}")
-        if values["executor"] not in EXECUTORS:
-            raise GdlsIkError(f"executor must be one of {EXECUTORS}, got {values['executor']!r}")
         self.executor_kind = values["executor"]
         self._on_twist_trigger = values["trigger"] == "twist"
         self._twist_cycled = False
@@ -111,6 +113,7 @@ class IkNode(Node):
         self._state_sub = self.create_subscription(JointState, "joint_states", self._on_joint_state, depth, raw=True)
 
         self.recorder: McapRecorder | None = None
+        self.recording_note = "off"  # what diagnostics say when not recording
         self._channels: dict[str, int] = {}
         if values["recording.enabled"]:
             self._start_recording(values)
@@ -127,14 +130,6 @@ class IkNode(Node):
         )
 
     # -- setup --------------------------------------------------------------------------------------------
-    @staticmethod
-    def _load_robot(values: dict[str, Any]) -> Robot:
-        if values["robot_description"]:
-            return load_robot(values["robot_description"], values["base_link"] or None, values["tip_link"] or None)
-        if not values["robot"]:
-            raise RobotModelError("set robot (a built-in name or a model path) or robot_description")
-        return load_robot(values["robot"])
-
     def _start_recording(self, values: dict[str, Any]) -> None:
         name = values["recording.file"] or recording_file_name(self.robot.name, values["method"])
         path = Path(values["recording.folder"]) / name
@@ -142,8 +137,9 @@ class IkNode(Node):
             recorder = McapRecorder(
                 path, chunk_size=int(values["recording.chunk_size"]), compression=str(values["recording.compression"])
             )
-        except (OSError, KeyError) as error:  # keep controlling: a missing disk must not stop the arm
+        except OSError as error:  # keep controlling: a missing disk must not stop the arm
             self.get_logger().error(f"recording disabled: cannot open {path}: {error!r}")
+            self.recording_note = f"failed: cannot open {path}"
             return
         self.recorder = recorder
         topics = {
@@ -174,6 +170,9 @@ class IkNode(Node):
             }
         )
         recorder.flush()
+        if recorder.error:
+            self._stop_recording()
+            return
         self.create_timer(float(values["recording.flush_period"]), self._flush_recording)
 
     # -- callbacks (none may raise: a message must never kill the node) -----------------------------------
@@ -199,8 +198,7 @@ class IkNode(Node):
             if self._on_twist_trigger:
                 self._twist_cycled = True  # the next tick is skipped: the timer only fills in between twists
                 self._cycle(now, wall)
-            if self.recorder is not None:  # after the cycle: recording stays out of the latency
-                self.recorder.write(self._channels["twist_cmd"], data, wall)
+            self._record("twist_cmd", data, wall)  # after the cycle: recording stays out of the latency
         except Exception as error:  # noqa: BLE001
             self._internal_error(error)
 
@@ -208,8 +206,6 @@ class IkNode(Node):
         now, wall = time.monotonic(), time.time_ns()
         self.messages_received += 1
         try:
-            if self.recorder is not None:
-                self.recorder.write(self._channels["joint_states"], data, wall)
             try:
                 decoded = self._state_decoder.decode(data)
                 if decoded is None:  # not the plain layout: let rclpy decode it (or refuse it)
@@ -221,15 +217,25 @@ class IkNode(Node):
             except Exception as error:  # noqa: BLE001 - undecodable bytes
                 self.controller.reject_joint_state()
                 self.get_logger().warning(f"rejected joint state: cannot decode it: {error}", throttle_duration_sec=_WARN_EVERY)
+            self._record("joint_states", data, wall)  # after the state is in use: a recording problem cannot lose it
         except Exception as error:  # noqa: BLE001
             self._internal_error(error)
 
     def _record_as(self, key: str) -> Any:
         def record(data: bytes) -> None:
-            if self.recorder is not None:
-                self.recorder.write(self._channels[key], data)
+            try:
+                self._record(key, data)
+            except Exception as error:  # noqa: BLE001
+                self._internal_error(error)
 
         return record
+
+    def _record(self, key: str, data: bytes, log_time: int | None = None) -> None:
+        recorder = self.recorder
+        if recorder is not None:
+            recorder.write(self._channels[key], data, log_time)  # never raises: a failure sets recorder.error
+            if recorder.error:
+                self._stop_recording()
 
     def _on_timer(self) -> None:
         # Not Timer.reset() on each twist: with this rclpy's EventsExecutor that made the timer fire at ~12 kHz.
@@ -250,20 +256,28 @@ class IkNode(Node):
         status = self._status_encoder.encode(cycle.status)
         self._status_pub.publish(status)
         if self.recorder is not None:
-            self.recorder.write(self._channels["joint_velocity_cmd"], command, wall)
-            self.recorder.write(self._channels["status"], status, wall)
+            self._record("joint_velocity_cmd", command, wall)
+            self._record("status", status, wall)
         window = self._window
         window["codes"][cycle.code] += 1
         window["peak_qdot_norm"] = max(window["peak_qdot_norm"], cycle.status[3])
-        if cycle.code != StatusCode.NO_JOINT_STATE:
+        if cycle.solved:  # other cycles report the last solved σ, which may be long out of date
             window["min_sigma"] = min(window["min_sigma"], cycle.status[1])
 
     def _flush_recording(self) -> None:
         if self.recorder is not None:
             self.recorder.flush()
             if self.recorder.error:
-                self.get_logger().error(f"{self.recorder.error}; recording stopped")
-                self.recorder = None
+                self._stop_recording()
+
+    def _stop_recording(self) -> None:
+        """After a recorder failure: say so once, close the file (the recorder did), keep controlling."""
+        recorder, self.recorder = self.recorder, None
+        if recorder is None:
+            return
+        recorder.close()
+        self.recording_note = f"failed: {recorder.path}"
+        self.get_logger().error(f"{recorder.error}; recording stopped, {recorder.path} is incomplete (readable up to its tear)")
 
     # -- diagnostics --------------------------------------------------------------------------------------
     def _reset_window(self) -> None:
@@ -298,7 +312,7 @@ class IkNode(Node):
             "max_joint_velocity": config.max_joint_velocity,
             "rejected_twists_total": counters.rejected_twists,
             "rejected_joint_states_total": counters.rejected_joint_states,
-            "recording": str(self.recorder.path) if self.recorder else "off",
+            "recording": str(self.recorder.path) if self.recorder else self.recording_note,
         }
         status = DiagnosticStatus(
             level=level,
@@ -311,8 +325,7 @@ class IkNode(Node):
         array.header.stamp = stamp(time.time_ns())
         data = serialize_message(array)
         self._diag_pub.publish(data)
-        if self.recorder is not None:
-            self.recorder.write(self._channels["diagnostics"], data)
+        self._record("diagnostics", data)
 
     # -- parameters ---------------------------------------------------------------------------------------
     def _on_set_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
@@ -333,10 +346,15 @@ class IkNode(Node):
 
     def close(self) -> None:
         """Finish the recording (summary and footer); called on SIGINT/SIGTERM."""
-        if self.recorder is not None:
-            self.recorder.close()
-            self.get_logger().info(f"recording finished: {self.recorder.path}")
-            self.recorder = None
+        recorder, self.recorder = self.recorder, None
+        if recorder is None:
+            return
+        recorder.close()
+        if recorder.error:
+            self.recording_note = f"failed: {recorder.path}"
+            self.get_logger().error(f"{recorder.error}; {recorder.path} is incomplete (readable up to its tear)")
+        else:
+            self.get_logger().info(f"recording finished: {recorder.path}")
 
 
 def main(args: Sequence[str] | None = None) -> int:

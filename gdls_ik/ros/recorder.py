@@ -5,12 +5,15 @@ chunk in progress and hands it to the OS, so a SIGKILL loses at most one flush p
 summary and footer. Data arrive already serialized (raw subscriptions, or the bytes the node publishes), so
 recording costs ~3 µs a message and no (de)serialization.
 
-The writer never raises into a callback: an I/O error (disk full, folder removed) disables it and is
-reported once through ``error``.
+The writer never raises into a callback: any failure of the MCAP writer (disk full, folder removed) stops the
+recording, closes the file (readable up to its last complete chunk, like a killed run) and is reported once
+through ``error``. ``publish_time`` is the header stamp only when it is a valid time (> 0, fits MCAP's uint64):
+a sender's stamp is data, not something that may break the file.
 """
 
 from __future__ import annotations
 
+import contextlib
 import struct
 import time
 from datetime import datetime, timezone
@@ -21,6 +24,7 @@ from typing import BinaryIO
 from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 
+from gdls_ik.exceptions import InvalidParameterError
 from gdls_ik.ros.msg_definitions import message_definition, starts_with_header
 
 FORMAT_VERSION = "1"
@@ -28,6 +32,7 @@ METADATA_NAME = "gdls_ik"
 COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 _STAMP = struct.Struct("<iI")
 _STAMP_BIG = struct.Struct(">iI")
+_UINT64_END = 1 << 64
 
 
 def library_version() -> str:
@@ -45,7 +50,10 @@ def recording_file_name(robot: str, method: str, when: datetime | None = None) -
 
 
 def header_stamp_ns(data: bytes) -> int:
-    """The ``header.stamp`` (ns) at the start of a serialized stamped message; 0 if it cannot be read."""
+    """The ``header.stamp`` (ns) at the start of a serialized stamped message; 0 if it cannot be read.
+
+    ``stamp.sec`` is signed: the result may be negative.
+    """
     if len(data) < 12:
         return 0
     sec, nanosec = (_STAMP if data[1] == 1 else _STAMP_BIG).unpack_from(data, 4)
@@ -56,6 +64,8 @@ class McapRecorder:
     """One MCAP file: ``add_channel`` per topic, ``write`` serialized messages, ``flush``, ``close``."""
 
     def __init__(self, path: str | Path, *, chunk_size: int = 64 * 1024, compression: str = "zstd") -> None:
+        if compression not in COMPRESSION:  # before the file is opened: nothing to clean up
+            raise InvalidParameterError(f"compression must be one of {', '.join(COMPRESSION)}, got {compression!r}")
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file: BinaryIO = open(self.path, "wb")  # noqa: SIM115 - closed in close()
@@ -82,18 +92,19 @@ class McapRecorder:
         self._guard(self._writer.add_metadata, name, values)
 
     def write(self, channel: int, data: bytes, log_time: int | None = None) -> None:
-        """A serialized message received (or sent) at ``log_time`` ns; publish_time = header stamp if any."""
+        """A serialized message received (or sent) at ``log_time`` ns; publish_time = header stamp if valid."""
         if self.closed:
             return
         if log_time is None:
             log_time = time.time_ns()
         publish_time = header_stamp_ns(data) if self._stamped[channel] else 0
+        if not 0 < publish_time < _UINT64_END:  # no stamp, or one MCAP cannot store (e.g. stamp.sec = -1)
+            publish_time = log_time
         count = self.counts[channel] = self.counts[channel] + 1
         try:  # inline rather than through _guard: this runs for every message
-            self._writer.add_message(channel, log_time, data, publish_time or log_time, count)
-        except (OSError, ValueError) as error:
-            self.error = f"recording to {self.path} failed: {error}"
-            self.closed = True
+            self._writer.add_message(channel, log_time, data, publish_time, count)
+        except Exception as error:  # noqa: BLE001 - a half-written record: nothing more may go into the file
+            self._fail(error)
 
     def flush(self) -> None:
         """Close the current chunk and hand everything to the OS (not fsync: a SIGKILL keeps the page cache)."""
@@ -101,22 +112,30 @@ class McapRecorder:
             self._guard(self._writer.flush)
 
     def close(self) -> None:
-        """Summary, index and footer; the file is then complete."""
+        """Summary, index and footer; the file is then complete. After a failure only the file is closed."""
         if self.closed:
             return
         self._guard(self._writer.finish)
+        if self.closed:  # finish failed: _fail closed the file
+            return
         self.closed = True
         try:
             self._file.close()
         except OSError as error:
-            self.error = self.error or str(error)
+            self.error = f"recording to {self.path} failed: {error}"
 
     def _guard(self, function: object, *args: object) -> None:
         try:
             function(*args)  # type: ignore[operator]
-        except (OSError, ValueError) as error:  # ValueError: write to a closed file
-            self.error = f"recording to {self.path} failed: {error}"
-            self.closed = True
+        except Exception as error:  # noqa: BLE001 - see write
+            self._fail(error)
+
+    def _fail(self, error: Exception) -> None:
+        """Stop for good: keep the first reason, close the file so no handle leaks (pending bytes are lost)."""
+        self.error = self.error or f"recording to {self.path} failed: {error!r}"
+        self.closed = True
+        with contextlib.suppress(OSError):  # the handle is closed even when the final flush raises (disk full)
+            self._file.close()
 
 
 def started_at() -> str:

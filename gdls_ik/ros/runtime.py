@@ -1,4 +1,5 @@
-"""Declaring documented parameters, and running a node until SIGINT/SIGTERM with a clean finish."""
+"""Declaring documented parameters (checked against their domains), the robot model they name, and running a
+node until SIGINT/SIGTERM with a clean finish."""
 
 from __future__ import annotations
 
@@ -12,32 +13,55 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.exceptions import GdlsIkError, RobotModelError
+from gdls_ik.param_domain import Domain, one_of
+from gdls_ik.robot import Robot, load_robot
 
 EXECUTORS = ("events", "single")
+EXECUTOR = one_of(*EXECUTORS)
 
 
 @dataclass(frozen=True)
 class Param:
-    """A node parameter: default, one-line description, and whether it may change at runtime."""
+    """A node parameter: default, one-line description, whether it may change at runtime, and its domain.
+
+    ``domain`` is checked once, at start (a runtime-changeable parameter is checked by the node's own callback,
+    e.g. ik_node's IK parameters by IkConfig); None: any value of the declared type.
+    """
 
     name: str
     default: Any
     description: str
     read_only: bool = True
+    domain: Domain | None = None
 
 
 def declare(node: Node, params: Sequence[Param], overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Declare ``params`` (defaults possibly replaced by ``overrides``) and return their values by name."""
+    """Declare ``params`` (defaults possibly replaced by ``overrides``) and return their values by name.
+
+    Raises InvalidParameterError for a value outside its domain (``main_for`` then refuses to start).
+    """
     overrides = overrides or {}
     values = {}
     for p in params:
         descriptor = ParameterDescriptor(description=p.description, read_only=p.read_only)
         values[p.name] = node.declare_parameter(p.name, overrides.get(p.name, p.default), descriptor).value
+        if p.domain is not None:
+            p.domain.check(p.name, values[p.name])
     return values
+
+
+def robot_from_parameters(values: dict[str, Any]) -> Robot:
+    """The model the ``robot``, ``robot_description``, ``base_link`` and ``tip_link`` parameters name."""
+    if values["robot_description"]:
+        return load_robot(values["robot_description"], values["base_link"] or None, values["tip_link"] or None)
+    if not values["robot"]:
+        raise RobotModelError("set robot (a built-in name or a model path) or robot_description")
+    return load_robot(values["robot"])
 
 
 def make_executor(kind: str) -> rclpy.executors.Executor:
@@ -89,7 +113,11 @@ def main_for(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
     """``main`` of a node executable: init, build, spin, then close (finishing any recording) and shut down."""
     stop = StopFlag()
     stop.install()
-    rclpy.init(args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as error:  # e.g. an unparseable -p: rcl has logged the detail
+        print(f"[gdls_ik] cannot start: bad --ros-args: {str(error).splitlines()[0]}", file=sys.stderr)
+        return 2
     node = None
     try:
         node = make_node()

@@ -18,9 +18,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from gdls_ik.exceptions import InvalidInputError
-from gdls_ik.robot import load_robot
+from gdls_ik.ik_config import RATE
+from gdls_ik.param_domain import POSITIVE
 from gdls_ik.ros.conversions import pose_message, stamp
-from gdls_ik.ros.runtime import EXECUTORS, Param, declare, main_for
+from gdls_ik.ros.runtime import EXECUTOR, EXECUTORS, Param, declare, main_for, robot_from_parameters
 from gdls_ik.simulated_arm import SimulatedArm
 
 PARAMETERS: tuple[Param, ...] = (
@@ -29,9 +30,9 @@ PARAMETERS: tuple[Param, ...] = (
     Param("base_link", "", "URDF: first link of the chain"),
     Param("tip_link", "", "URDF: tool link of the chain"),
     Param("base_frame", "base_link", "frame_id of ee_pose"),
-    Param("rate_hz", 100.0, "integration and publishing rate (Hz)"),
-    Param("command_timeout", 0.1, "a command older than this is dropped: the arm stops (s)"),
-    Param("executor", "events", f"rclpy executor: {', '.join(EXECUTORS)}"),
+    Param("rate_hz", 100.0, "integration and publishing rate (Hz)", domain=RATE),
+    Param("command_timeout", 0.1, "a command older than this is dropped: the arm stops (s)", domain=POSITIVE),
+    Param("executor", "events", f"rclpy executor: {', '.join(EXECUTORS)}", domain=EXECUTOR),
 )
 
 
@@ -39,11 +40,7 @@ class SimArmNode(Node):
     def __init__(self, *, overrides: dict[str, Any] | None = None, **node_kwargs: Any) -> None:
         super().__init__("sim_arm", **node_kwargs)
         values = declare(self, PARAMETERS, overrides)
-        if values["robot_description"]:
-            robot = load_robot(values["robot_description"], values["base_link"] or None, values["tip_link"] or None)
-        else:
-            robot = load_robot(values["robot"])
-        self.robot = robot
+        self.robot = robot = robot_from_parameters(values)
         home = robot.home if robot.home is not None else [0.0] * robot.dof
         # Declared after the robot is known: the default (the model's home) fixes the type to a double array.
         q0 = declare(

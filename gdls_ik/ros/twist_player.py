@@ -19,9 +19,11 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rclpy.node import Node
 
 from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.ik_config import RATE
+from gdls_ik.param_domain import NON_NEGATIVE, POSITIVE
 from gdls_ik.robot import load_robot
 from gdls_ik.ros.conversions import pose_matrix, stamp, twist_message
-from gdls_ik.ros.runtime import EXECUTORS, Param, declare, main_for
+from gdls_ik.ros.runtime import EXECUTOR, EXECUTORS, Param, declare, main_for
 from gdls_ik.trajectory import load_trajectory
 from gdls_ik.twist_profile import TableTwist, TrajectoryTwist
 
@@ -29,14 +31,14 @@ PARAMETERS: tuple[Param, ...] = (
     Param("trajectory", "irb2000_1", "paper trajectory name or trajectory YAML path (closed loop)"),
     Param("profile_file", "", "CSV/YAML twist table t,vx,vy,vz,wx,wy,wz (open loop); overrides trajectory"),
     Param("robot", "", "robot model for the trajectory's reference (default: the trajectory's robot)"),
-    Param("rate_hz", 100.0, "publishing rate (Hz)"),
-    Param("start_delay", 0.5, "wait this long after ee_pose and a twist_cmd subscriber appear (s)"),
-    Param("settle_time", 0.5, "closed loop: keep correcting this long after the trajectory ends (s)"),
-    Param("pose_timeout", 0.2, "closed loop: publish nothing while ee_pose is older than this (s)"),
+    Param("rate_hz", 100.0, "publishing rate (Hz)", domain=RATE),
+    Param("start_delay", 0.5, "wait this long after ee_pose and a twist_cmd subscriber appear (s)", domain=NON_NEGATIVE),
+    Param("settle_time", 0.5, "closed loop: keep correcting this long after the trajectory ends (s)", domain=NON_NEGATIVE),
+    Param("pose_timeout", 0.2, "closed loop: publish nothing while ee_pose is older than this (s)", domain=POSITIVE),
     Param("twist_stamped", False, "publish TwistStamped with header.frame_id = frame_id"),
     Param("frame_id", "", "frame of the stamped twists (ik_node's base_frame or tool_frame)"),
     Param("exit_when_done", False, "exit after the profile ends"),
-    Param("executor", "events", f"rclpy executor: {', '.join(EXECUTORS)}"),
+    Param("executor", "events", f"rclpy executor: {', '.join(EXECUTORS)}", domain=EXECUTOR),
 )
 
 
