@@ -2,14 +2,16 @@
 
 The demo's loop differs from the study's rollout in timing only — three unsynchronised 100 Hz processes over
 DDS — and, when the resolver's output exceeds them, in ik_node's speed and acceleration limits. The tolerance
-is what those do offline: :func:`gdls_ik.study.latency.delayed_rollout` with 0–2 steps of pose and command
-delay, with ik_node's limits applied to its output, brackets the recorded metrics; 5 % is added for jitter
-beyond two periods (DDS p99 latency reaches ~8 ms here, docs/study.md).
+is what those do offline: :func:`gdls_ik.study.latency.delayed_rollout` with every pose and command delay of
+``ros_support.BRACKET_DELAYS`` (0–3 steps), with ik_node's limits applied to its output, brackets the recorded
+metrics, ±5 % for delays varying between the bracket's constant ones. A loaded machine also stalls processes
+for longer (a run beside a busy core once stood still for 0.27 s and ended 27 mm further off the path): the
+bracket is widened by what the stall measured on the recording explains (``ros_support.check_against_bracket``
+says how). The timing-free part is exact: every solved cycle's λ_i is the recorded method's λ(σ_i).
 """
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 
@@ -18,6 +20,16 @@ import pytest
 
 pytest.importorskip("rclpy")
 pytest.importorskip("gdls_ik.ros.demo")
+
+from ros_support import (
+    BRACKET_DELAYS,
+    check_against_bracket,
+    check_damping_law,
+    loop_stall,
+    next_domain_id,
+    reference_speed,
+    ros_env,
+)
 
 from gdls_ik import Resolver
 from gdls_ik.limits import JointLimits
@@ -33,9 +45,9 @@ KEYS = ("max_position_error_mm", "peak_qdot_norm", "integral_cartesian_error")
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     folder = tmp_path_factory.mktemp("demo")
-    env = dict(os.environ, AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH", sys.prefix))
-    command = [sys.executable, "-m", "gdls_ik.ros.demo", "--folder", str(folder), "--domain-id", str(151 + os.getpid() % 50)]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=90, env=env)
+    domain = next_domain_id()
+    command = [sys.executable, "-m", "gdls_ik.ros.demo", "--folder", str(folder), "--domain-id", str(domain)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=90, env=ros_env(domain))
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     return review_recording(folder / "latest.mcap", folder / "review")
 
@@ -59,15 +71,15 @@ def test_demo_review_agrees_with_the_offline_study(demo):
     trajectory = load_trajectory(analysis.trajectory.name)
     resolver = Resolver(p["method"], lambda_max=p["lambda_max"], epsilon=p["epsilon"], gamma_max=p["gamma_max"])
     stage = node_limits(analysis.robot, p)
+    assert check_damping_law(analysis.recording, resolver) > 400
     offline = [
         delayed_rollout(analysis.robot, trajectory, resolver, a, b, stage).metrics(p["max_joint_velocity"])
-        for a in range(3)
-        for b in range(3)
+        for a in BRACKET_DELAYS
+        for b in BRACKET_DELAYS
     ]
-    for key in KEYS:
-        values = [getattr(m, key) for m in offline]
-        got = getattr(analysis.metrics, key)
-        assert 0.95 * min(values) <= got <= 1.05 * max(values), (key, got, min(values), max(values))
+    stall = loop_stall(analysis.recording, trajectory.dt)
+    speed = reference_speed(analysis.robot, trajectory)
+    check_against_bracket(analysis.metrics, offline, stall, speed, p["max_joint_velocity"])
     if "VELOCITY_LIMITED" not in analysis.status_time and analysis.metrics.peak_joint_acceleration < 0.5 * stage_bound(p):
         # the node's limits did not act, so the bracket's undelayed member is the study's own case
         keys = {"pinv": (), "dls": ("lambda_max",), "sdls": ("gamma_max",)}.get(p["method"], ("lambda_max", "epsilon"))

@@ -1,8 +1,14 @@
-"""The review on recordings the real nodes make (ik_node records; sim_arm and twist_player close the loop over DDS)."""
+"""The review on recordings the real nodes make (ik_node records; sim_arm and twist_player close the loop over DDS).
+
+The recorded metrics depend on timing (three unsynchronised processes, a machine that may be loaded): they are
+held to the offline study with every delay of ros_support.BRACKET_DELAYS, widened by what the loop's measured
+stalls explain (ros_support.check_against_bracket). What does not depend on timing is held exactly: every solved
+cycle's λ_i is the resolver's λ(σ_i) (ros_support.check_damping_law), so wrong parameters fail even where
+the bracket is wide.
+"""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -15,8 +21,19 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("gdls_ik.ros.ik_node")
 
+from ros_support import (
+    BRACKET_DELAYS,
+    check_against_bracket,
+    check_damping_law,
+    loop_stall,
+    next_domain_id,
+    reference_speed,
+    ros_env,
+)
+
 from gdls_ik import Resolver, load_robot
 from gdls_ik.review import read_recording, review_recording
+from gdls_ik.ros.processes import ros_args, stop_processes
 from gdls_ik.study.latency import delayed_rollout
 from gdls_ik.trajectory import load_trajectory
 
@@ -26,21 +43,10 @@ PNG = b"\x89PNG\r\n\x1a\n"
 IK = {"method": "gdls", "lambda_max": 0.3, "epsilon": 0.3, "max_joint_velocity": 0.8}
 
 
-def _flag(value: object) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(repr(float(v)) for v in value) + "]"
-    return repr(value) if isinstance(value, float) else str(value)
-
-
 def launch(folder: Path, trajectory_name: str = "irb2000_1") -> dict[str, subprocess.Popen]:
     """The three nodes on a private domain, ik_node recording to ``folder/run.mcap``."""
     trajectory = load_trajectory(trajectory_name)
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(101 + os.getpid() % 100)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    env = ros_env(next_domain_id())
     parameters = {
         "ik_node": {
             "robot": trajectory.robot,
@@ -56,23 +62,10 @@ def launch(folder: Path, trajectory_name: str = "irb2000_1") -> dict[str, subpro
     log = (folder / "nodes.log").open("wb")
     processes = {}
     for node, values in parameters.items():
-        args = [arg for name, value in values.items() for arg in ("-p", f"{name}:={_flag(value)}")]
         processes[node] = subprocess.Popen(
-            [sys.executable, "-m", f"gdls_ik.ros.{node}", "--ros-args", *args], stdout=log, stderr=subprocess.STDOUT, env=env
+            [sys.executable, "-m", f"gdls_ik.ros.{node}", *ros_args((), values)], stdout=log, stderr=subprocess.STDOUT, env=env
         )
     return processes
-
-
-def stop(processes: dict[str, subprocess.Popen]) -> None:
-    for process in processes.values():
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-    for process in processes.values():
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
 
 
 def wait_for_twists(path: Path, timeout: float = 20.0) -> None:
@@ -90,12 +83,14 @@ def wait_for_twists(path: Path, timeout: float = 20.0) -> None:
     raise AssertionError(f"no twists recorded within {timeout} s; see {path.parent / 'nodes.log'}")
 
 
+RESOLVER = Resolver("gdls", lambda_max=IK["lambda_max"], epsilon=IK["epsilon"])
+
+
 def bracket(trajectory_name: str = "irb2000_1") -> list:
-    """The study's run of the same resolver with 0–2 steps of pose and command delay (gdls_ik.study.latency)."""
+    """The study's run of the same resolver with each pose and command delay of BRACKET_DELAYS (gdls_ik.study.latency)."""
     trajectory = load_trajectory(trajectory_name)
     robot = load_robot(trajectory.robot)
-    resolver = Resolver("gdls", lambda_max=IK["lambda_max"], epsilon=IK["epsilon"])
-    return [delayed_rollout(robot, trajectory, resolver, a, b).metrics(0.8) for a in range(3) for b in range(3)]
+    return [delayed_rollout(robot, trajectory, RESOLVER, a, b).metrics(0.8) for a in BRACKET_DELAYS for b in BRACKET_DELAYS]
 
 
 def test_review_of_a_complete_node_recording_matches_the_study(tmp_path):
@@ -103,18 +98,18 @@ def test_review_of_a_complete_node_recording_matches_the_study(tmp_path):
     try:
         processes["twist_player"].wait(timeout=40)
     finally:
-        stop(processes)
-    assert processes["ik_node"].returncode == 0, (tmp_path / "nodes.log").read_text()[-2000:]
+        codes = stop_processes(processes)
+    assert codes["ik_node"] == 0, (tmp_path / "nodes.log").read_text()[-2000:]
     review = review_recording(tmp_path / "run.mcap", tmp_path / "review")
     (analysis,) = review.analyses
     assert analysis.recording.complete
-    assert "VELOCITY_LIMITED" not in analysis.status_time  # the node's limits did not act (see IK)
-    offline = bracket()
-    # DDS timing moves the run within what 0–2 periods of delay do offline; 5 % on top for jitter beyond 2 periods
-    for key in ("max_position_error_mm", "peak_qdot_norm", "integral_cartesian_error"):
-        values = [getattr(m, key) for m in offline]
-        got = getattr(analysis.metrics, key)
-        assert 0.95 * min(values) <= got <= 1.05 * max(values), (key, got, min(values), max(values))
+    assert check_damping_law(analysis.recording, RESOLVER) > 400  # the node ran this resolver, whatever the timing
+    trajectory = load_trajectory("irb2000_1")
+    stall = loop_stall(analysis.recording, trajectory.dt)
+    if not stall:  # after a stall the catch-up twist may meet Δ; otherwise the node's limits do not act (see IK)
+        assert "VELOCITY_LIMITED" not in analysis.status_time
+    speed = reference_speed(analysis.robot, trajectory)
+    check_against_bracket(analysis.metrics, bracket(), stall, speed, IK["max_joint_velocity"])
     assert all(p.read_bytes().startswith(PNG) and p.stat().st_size > 5000 for p in review.figures)
 
 
@@ -126,7 +121,7 @@ def test_review_of_a_sigkilled_node_recording(tmp_path):
         processes["ik_node"].send_signal(signal.SIGKILL)
         processes["ik_node"].wait(timeout=10)
     finally:
-        stop(processes)
+        stop_processes(processes)
     assert processes["ik_node"].returncode == -signal.SIGKILL
     review = review_recording(tmp_path / "run.mcap", tmp_path / "review")
     (analysis,) = review.analyses
