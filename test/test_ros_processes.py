@@ -12,17 +12,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, Twist
-from ros_support import ROOT, Ros, check_stops, next_domain_id, output_of, ros_env, start_node, stop_node
+from ros_support import ROOT, Ros, check_stops, next_domain_id, output_of, ros_env, start_node, stop_node, stopped_at
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from gdls_ik import Resolver, load_robot
+from gdls_ik.exceptions import GdlsIkError
+from gdls_ik.paper import paper_parameters
 from gdls_ik.review import read_recording
 from gdls_ik.review.summary import twist_span
 from gdls_ik.ros.conversions import twist_message
-from gdls_ik.ros.demo import format_summary, run_demo
+from gdls_ik.ros.demo import format_summary, ik_parameters, main, run_demo
+from gdls_ik.study.parameters import tuned_set
 
 NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
+#: Twist → zeros seen by the test, in command timeouts: not a timing measurement, a never-stopping node fails it.
+END_TO_END_BOUND = 5
 GENERIC = np.array([0.3, 0.4, -1.2, 0.5, 0.9, -0.4])
 
 
@@ -88,9 +93,11 @@ def test_cross_process_output_equals_the_core_solution_and_stale_stops(ros, tmp_
             sent = time.monotonic()
             peer.twist.publish(twist_message(twist))
             peer.commands.clear()
-            assert ros.spin_until(lambda: any(not c.any() for _, c in peer.commands), 2.0)
-            stop = next(t for t, c in peer.commands if not c.any())
-            assert timeout <= stop - sent <= timeout + period + 0.06
+            assert ros.spin_until(lambda: stopped_at(peer.commands) is not None, 2.0)
+            stop = stopped_at(peer.commands)
+            # End to end over two DDS hops between processes a loaded machine schedules late (232 and 262 ms seen):
+            # only a bound a broken timeout fails; check_stops below holds the node's own clock to one period.
+            assert timeout <= stop - sent < END_TO_END_BOUND * timeout
     finally:
         code, output = stop_node(ik)
     assert code == 0, output
@@ -120,14 +127,16 @@ def test_closed_loop_with_sim_arm_moves_the_tool_as_commanded(ros):
             ros.spin_for(0.01)
         stamps = np.array([p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 for p in peer.poses])
         positions = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in peer.poses])
-        measured = np.polyfit(stamps - stamps[0], positions, 1)[0]
+        # The median of the per-step velocities, not a fit over the second: a process stalled by a loaded machine
+        # stops the arm for a few steps (sim_arm integrates at most 50 ms a step, ik_node times out after 0.1 s).
+        measured = np.median(np.diff(positions, axis=0) / np.diff(stamps)[:, None], axis=0)
+        assert len(stamps) > 50
         np.testing.assert_allclose(measured, velocity, atol=0.1 * np.linalg.norm(velocity))
         # the arm reports the velocities ik_node commands (same joint order)
         latest = peer.states[-1]
         assert list(latest.name) == NAMES and np.abs(np.array(latest.velocity)).max() > 0
-        # no twist: ik_node goes stale, sim_arm stops
-        ros.spin_for(0.4)
-        assert not np.array(peer.states[-1].velocity).any()
+        # no twist: ik_node goes stale, sim_arm stops (waited for, not timed: the cross-process test times stops)
+        assert ros.spin_until(lambda: not np.array(peer.states[-1].velocity).any(), 5.0), peer.states[-1].velocity
     finally:
         results = [stop_node(p) for p in (ik, sim)]
     assert all(code == 0 for code, _ in results), [out for _, out in results]
@@ -140,7 +149,8 @@ def test_demo_runs_the_loop_and_summarises_the_recording(tmp_path):
         f"q0: {GENERIC.tolist()}\npath: {{type: offset, offset: [0.03, 0.06, -0.06]}}\n"
         "duration: 1.0\ndt: 0.01\ngain: 5.0\nmax_joint_velocity: 0.8\n"
     )
-    result = run_demo(str(short), folder=tmp_path / "runs", domain_id=next_domain_id(), timeout=40.0, echo=False)
+    # --method dls: another method than config/irb2000.yaml's gdls, so its tuned entry is used
+    result = run_demo(str(short), method="dls", folder=tmp_path / "runs", domain_id=next_domain_id(), timeout=40.0, echo=False)
     assert result.ok, (result.problems, result.log.read_text()[-3000:] if result.log else "")
     assert result.exit_codes == {"ik_node": 0, "sim_arm": 0, "twist_player": 0}
     (analysis,) = result.review.analyses
@@ -152,11 +162,49 @@ def test_demo_runs_the_loop_and_summarises_the_recording(tmp_path):
     assert 0.9 < twist_span(analysis) < 3.0 and sum(analysis.status_counts.values()) > 100
     recording = analysis.recording
     assert recording.complete and recording.metadata["trajectory"] == str(short)
+    tuned = tuned_set("irb2000", "static", 0.8).methods["dls"]
+    assert recording.ik_parameters()["method"] == "dls" and recording.ik_parameters()["lambda_max"] == tuned["lambda_max"]
+    assert "_dls_" in result.recording.name and "tuned_parameters.yaml irb2000.static.dls" in result.parameter_source
     assert (tmp_path / "runs" / "latest.mcap").resolve() == result.recording
     # the review's figures, and the printed summary ending with where they are
     folder = result.recording.with_name(f"{result.recording.stem}_review")
     assert len(result.review.figures) == 4 and all(p.parent == folder and p.is_file() for p in result.review.figures)
     assert format_summary(result).splitlines()[-1] == f"figures    4 PNG in {folder}/"
+
+
+def test_demo_parameters_follow_the_method_asked_for(tmp_path):
+    tuned = ROOT / "config" / "irb2000.yaml"
+    for method in (None, "gdls"):  # the tuned file's own method, or none asked for: the tuned file
+        chosen = ik_parameters("irb2000", method)
+        assert (chosen.files, chosen.overrides, chosen.method) == ([tuned], {}, "gdls")
+        assert chosen.description.startswith(f"{tuned} (tuned): method=gdls, lambda_max=0.178592")
+    table = tuned_set("irb2000", "static", 0.8)
+    for method in ("dls", "cdls", "sdls", "nakamura"):  # another method: its entry for the same objective
+        chosen = ik_parameters("irb2000", method)
+        assert chosen.files == [] and chosen.method == method
+        entry = {k: v for k, v in table.methods[method].items() if k != "cdls_scope"}  # the resolver's default scope
+        assert chosen.overrides == {"method": method, **entry, "max_joint_velocity": 0.8}
+        assert f"irb2000.static.{method}" in chosen.description and "is tuned for gdls" in chosen.description
+    assert ik_parameters("irb2000", "pinv").overrides == {"method": "pinv", "max_joint_velocity": 0.8}
+    # no tuned file: the paper's values for the method
+    paper = ik_parameters("irb2000", "dls", config=tmp_path)
+    values = paper_parameters("irb2000")
+    assert paper.overrides == {"method": "dls", "max_joint_velocity": values["max_joint_velocity"], **values["dls"]}
+    assert paper.files == [] and paper.description.startswith("the paper's values")
+
+
+def test_demo_refuses_a_method_without_a_tuned_entry(tmp_path, capsys):
+    (tmp_path / "irb2000.yaml").write_text("ik_node:\n  ros__parameters:\n    method: gdls\n    lambda_max: 0.2\n")
+    (tmp_path / "tuned_parameters.yaml").write_text("irb2000:\n  static:\n    gdls: {lambda_max: 0.2, epsilon: 0.3}\n")
+    with pytest.raises(GdlsIkError, match=r"--method mdls: irb2000.yaml is tuned for gdls, and .* no irb2000.static.mdls entry"):
+        ik_parameters("irb2000", "mdls", config=tmp_path)
+    (tmp_path / "tuned_parameters.yaml").write_text("irb2000:\n  trajectory:\n    mdls: {lambda_max: 0.2, epsilon: 0.3}\n")
+    with pytest.raises(GdlsIkError, match=r"no irb2000.static entry"):
+        ik_parameters("irb2000", "mdls", config=tmp_path)
+    # the command line: an unknown method is refused before anything starts
+    with pytest.raises(SystemExit) as refused:
+        main(["--method", "magic", "--folder", str(tmp_path)])
+    assert refused.value.code == 2 and "invalid choice: 'magic'" in capsys.readouterr().err
 
 
 def test_ament_layout_finds_the_executables_like_ros2_run(tmp_path):
