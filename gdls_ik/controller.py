@@ -35,7 +35,7 @@ from gdls_ik.ik_config import IkConfig
 from gdls_ik.joint_state import JointStateMatcher
 from gdls_ik.limits import JointLimits
 from gdls_ik.robot import Robot
-from gdls_ik.status import StatusCode, pack_status
+from gdls_ik.status import StatusCode, damping_threshold, pack_status
 
 Array = NDArray[np.float64]
 
@@ -110,7 +110,7 @@ class IkController:
         self.validator = TwistValidator(config.max_twist_linear, config.max_twist_angular, self.base_frame, self.tool_frame)
         self._period = 1.0 / config.rate_hz
         uses_lambda_max = "lambda_max" in resolver.method.parameters
-        self._damped_above = 1e-3 * config.lambda_max if uses_lambda_max else 0.0
+        self._damped_above = damping_threshold(config.lambda_max if uses_lambda_max else None)
         self._in_margin = self._q is not None and self.limits.in_margin(self._q)
         # For every method but sdls, λ_i depends on σ_i only, so q̇ is linear in Ẋ at a fixed J (eq. 7).
         self._linear = resolver.method.damping is not None

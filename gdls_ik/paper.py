@@ -1,4 +1,4 @@
-"""The paper's method parameters per robot (``config/paper_parameters.yaml``) as resolvers."""
+"""The paper's method parameters per robot (``config/paper_parameters.yaml``)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,6 @@ from typing import Any
 import yaml
 
 from gdls_ik.exceptions import InvalidParameterError
-from gdls_ik.methods import METHODS
-from gdls_ik.resolver import Resolver
 from gdls_ik.robot import config_dir
 
 
@@ -22,8 +20,3 @@ def paper_parameters(robot: str) -> dict[str, Any]:
         raise InvalidParameterError(f"the paper gives no parameters for {robot!r}; it has {', '.join(table)}")
     return table[robot]
 
-
-def paper_resolvers(robot: str, methods: tuple[str, ...] = tuple(METHODS)) -> list[Resolver]:
-    """One resolver per method with the paper's parameters for ``robot``."""
-    table = paper_parameters(robot)
-    return [Resolver(m, **table.get(m, {})) for m in methods]

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from gdls_ik.exceptions import InvalidParameterError
 from gdls_ik.methods import METHODS
-from gdls_ik.resolver import DEFAULTS, Resolver
+from gdls_ik.resolver import DEFAULTS, TWIST_DIM, Resolver
 from gdls_ik.robot import Robot
 from gdls_ik.rollout import rollout
 from gdls_ik.trajectory import Trajectory, command_twist, load_trajectory
@@ -40,7 +40,6 @@ from gdls_ik.tuning.settings import AUTO_SIGMA_REACH, TuneSettings, searched_par
 from gdls_ik.tuning.twists import axis_twists, sphere_twists, worst_twists
 
 Array = NDArray[np.float64]
-TWIST_DIM = 6
 #: Elements per (candidates, G, 6) work array in a block of :meth:`StaticObjective.evaluate` (0.2 MB).
 CACHE_ELEMENTS = 25_000
 
