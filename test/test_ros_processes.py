@@ -23,6 +23,7 @@ from gdls_ik.review import read_recording
 from gdls_ik.review.summary import twist_span
 from gdls_ik.ros.conversions import twist_message
 from gdls_ik.ros.demo import format_summary, ik_parameters, main, run_demo
+from gdls_ik.ros.processes import DUMP_SIGNAL
 from gdls_ik.study.parameters import tuned_set
 
 NAMES = ["joint_1", "joint_2", "joint_3", "joint_4", "joint_5", "joint_6"]
@@ -140,6 +141,21 @@ def test_closed_loop_with_sim_arm_moves_the_tool_as_commanded(ros):
     finally:
         results = [stop_node(p) for p in (ik, sim)]
     assert all(code == 0 for code, _ in results), [out for _, out in results]
+
+
+def test_a_node_shows_its_stacks_on_the_dump_signal_and_still_stops_cleanly(ros):
+    # stop_processes sends DUMP_SIGNAL to a node that ignored SIGINT for its grace period, before the SIGKILL
+    sim = start_node("sim_arm", {"rate_hz": 100.0}, ros.domain_id, ros.namespace)
+    try:
+        peer = Peer(ros)
+        assert ros.spin_until(lambda: bool(peer.states), 30.0)
+        sim.send_signal(DUMP_SIGNAL)
+        assert ros.spin_until(lambda: "Current thread" in output_of(sim), 10.0), output_of(sim)
+        count = len(peer.states)
+        assert ros.spin_until(lambda: len(peer.states) > count + 5, 10.0)  # still running
+    finally:
+        code, output = stop_node(sim)
+    assert code == 0 and "in spin" in output, output
 
 
 def test_demo_runs_the_loop_and_summarises_the_recording(tmp_path):

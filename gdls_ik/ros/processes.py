@@ -16,6 +16,9 @@ from typing import Any
 
 import yaml
 
+#: Asks a node for its threads' stacks (``faulthandler``) before it is killed.
+DUMP_SIGNAL = signal.SIGUSR1
+
 
 def ros_value(value: Any) -> str:
     """A ``-p name:=value`` value in the YAML syntax ROS parses back to the same type (floats stay doubles)."""
@@ -52,7 +55,11 @@ def stop_processes(
     processes: Mapping[str, subprocess.Popen[Any]], sig: int = signal.SIGINT, grace: float = 10.0
 ) -> dict[str, int]:
     """Send ``sig`` to every process still running (SIGINT: ik_node finishes its MCAP), SIGKILL what is left
-    after ``grace`` s; returns each exit code. All are signalled first, so they shut down in parallel."""
+    after ``grace`` s; returns each exit code. All are signalled first, so they shut down in parallel.
+
+    Before the SIGKILL a hung node gets ``DUMP_SIGNAL``: the nodes answer it with every thread's Python stack
+    on stderr (``runtime.main_for``), so the log says where it hung.
+    """
     for process in processes.values():
         if process.poll() is None:
             process.send_signal(sig)
@@ -62,6 +69,11 @@ def stop_processes(
         try:
             codes[name] = process.wait(timeout=max(0.0, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
-            process.kill()
-            codes[name] = process.wait()
+            with contextlib.suppress(ProcessLookupError):
+                process.send_signal(DUMP_SIGNAL)
+            try:
+                codes[name] = process.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                codes[name] = process.wait()
     return codes

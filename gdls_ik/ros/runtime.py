@@ -3,6 +3,7 @@ node until SIGINT/SIGTERM with a clean finish."""
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -20,6 +21,7 @@ from rclpy.signals import SignalHandlerOptions
 from gdls_ik.exceptions import GdlsIkError, RobotModelError
 from gdls_ik.param_domain import Domain, one_of
 from gdls_ik.robot import Robot, load_robot
+from gdls_ik.ros.processes import DUMP_SIGNAL
 
 EXECUTORS = ("events", "single")
 EXECUTOR = one_of(*EXECUTORS)
@@ -113,6 +115,7 @@ def main_for(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
     """``main`` of a node executable: init, build, spin, then close (finishing any recording) and shut down."""
     stop = StopFlag()
     stop.install()
+    faulthandler.register(DUMP_SIGNAL, all_threads=True)  # a stop that hangs shows where (processes.stop_processes)
     try:
         rclpy.init(args=list(args) if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     except _rclpy.RCLError as error:  # e.g. an unparseable -p: rcl has logged the detail
