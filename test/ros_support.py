@@ -89,6 +89,8 @@ class Ros:
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+        for node in self.nodes:
+            node.executor = None  # detached first, as runtime.spin does: destroy_node wakes its executor
         self.executor.shutdown(timeout_sec=1.0)
         for node in self.nodes:
             node.destroy_node()

@@ -108,6 +108,9 @@ def spin(node: Node, executor_kind: str, stop: StopFlag) -> None:
     except ExternalShutdownException:
         pass
     finally:
+        # Detach first: destroy_node() wakes the node's executor, and waking a shut-down EventsExecutor
+        # can block forever (seen: sim_arm hung in destroy_node → _wake_executor until SIGKILLed).
+        node.executor = None  # removes it from the executor and drops the node's reference to it
         executor.shutdown(timeout_sec=0.5)
 
 
