@@ -56,6 +56,15 @@ def test_schema_text_is_rosbag2s_concatenation():
         assert diagnostics.count(f"MSG: {dependency}\n") == 1
 
 
+def _input_publishers(ros: Ros) -> tuple:
+    """Publishers of the node's three inputs (twist_cmd, joint_states, ee_pose), once the node subscribes."""
+    probe = ros.node("probe")
+    inputs = ((Twist, "twist_cmd"), (JointState, "joint_states"), (PoseStamped, "ee_pose"))
+    publishers = tuple(probe.create_publisher(kind, topic, 10) for kind, topic in inputs)
+    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in publishers))
+    return publishers
+
+
 def test_recording_reads_back_with_the_counts_published(ros, tmp_path):
     node = ros.add(
         IkNode(
@@ -68,11 +77,7 @@ def test_recording_reads_back_with_the_counts_published(ros, tmp_path):
             **ros.kwargs(),
         )
     )
-    probe = ros.node("probe")
-    twist_pub = probe.create_publisher(Twist, "twist_cmd", 10)
-    state_pub = probe.create_publisher(JointState, "joint_states", 10)
-    pose_pub = probe.create_publisher(PoseStamped, "ee_pose", 10)
-    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in (twist_pub, state_pub, pose_pub)))
+    twist_pub, state_pub, pose_pub = _input_publishers(ros)
     robot = load_robot("irb2000")
     pose_channel = node._channels["ee_pose"]
     sent_twists, sent_states, sent_poses = [], [], []
@@ -265,11 +270,7 @@ def test_header_stamps_mcap_cannot_hold_stop_neither_the_node_nor_its_input(ros,
             **ros.kwargs(),
         )
     )
-    probe = ros.node("probe")
-    twist_pub = probe.create_publisher(Twist, "twist_cmd", 10)
-    state_pub = probe.create_publisher(JointState, "joint_states", 10)
-    pose_pub = probe.create_publisher(PoseStamped, "ee_pose", 10)
-    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in (twist_pub, state_pub, pose_pub)))
+    twist_pub, state_pub, pose_pub = _input_publishers(ros)
     robot = load_robot("irb2000")
     pose_channel = node._channels["ee_pose"]
     for k, (sec, nanosec) in enumerate(STAMPS):
