@@ -183,7 +183,8 @@ def test_stale_command_gives_zeros_within_timeout_plus_one_period_every_time(ros
     assert max(delays) < 5 * timeout, f"stop delays (s): {np.round(delays, 4)}"
     assert min(delays) >= timeout
     node.close()
-    assert check_stops(read_recording(tmp_path / "stale.mcap"), ros.namespace, timeout, period) == trials
+    # ≥: a stall of this process between two twists rightly adds a stop; check_stops times every one
+    assert check_stops(read_recording(tmp_path / "stale.mcap"), ros.namespace, timeout, period) >= trials
     assert node.controller.counters.non_finite_outputs == 0
 
 

@@ -102,7 +102,9 @@ def test_cross_process_output_equals_the_core_solution_and_stale_stops(ros, tmp_
     finally:
         code, output = stop_node(ik)
     assert code == 0, output
-    assert check_stops(read_recording(tmp_path / "cross.mcap"), ros.namespace, timeout, period) == trials
+    # Each trial stopped once; a test process stalled for a timeout between two twists adds a stop, rightly,
+    # and check_stops holds every stop, extra or not, to the timeout's timing.
+    assert check_stops(read_recording(tmp_path / "cross.mcap"), ros.namespace, timeout, period) >= trials
 
 
 def test_closed_loop_with_sim_arm_moves_the_tool_as_commanded(ros):
