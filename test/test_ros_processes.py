@@ -152,12 +152,13 @@ def test_a_node_shows_its_stacks_on_the_dump_signal_and_still_stops_cleanly(ros)
         peer = Peer(ros)
         assert ros.spin_until(lambda: bool(peer.states), 30.0)
         sim.send_signal(DUMP_SIGNAL)
-        assert ros.spin_until(lambda: "Current thread" in output_of(sim), 10.0), output_of(sim)
+        # faulthandler heads each stack "Current thread …" or "Thread …", "(most recent call first)"
+        assert ros.spin_until(lambda: "in spin" in output_of(sim), 10.0), output_of(sim)
         count = len(peer.states)
         assert ros.spin_until(lambda: len(peer.states) > count + 5, 10.0)  # still running
     finally:
         code, output = stop_node(sim)
-    assert code == 0 and "in spin" in output, output
+    assert code == 0 and "(most recent call first)" in output, output
 
 
 def test_demo_runs_the_loop_and_summarises_the_recording(tmp_path):
