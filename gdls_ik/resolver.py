@@ -155,8 +155,10 @@ class Resolver:
         w, u, info = lapack.dsyev((jac @ jac.T).T, overwrite_a=1)
         if info != 0:
             raise InvalidInputError("eigen-decomposition of J·Jᵀ did not converge")
-        if w[0] < 0.0:  # rounding at an exact singularity
+        smallest = w[0]  # ascending from LAPACK
+        if smallest < 0.0:  # rounding at an exact singularity
             w = np.maximum(w, 0.0)
+            smallest = 0.0
         sigma2 = w[::-1]  # descending, as an SVD orders them
         u = u[:, ::-1]
         sigma = np.sqrt(sigma2)
@@ -165,11 +167,11 @@ class Resolver:
         lam = self.method.damping(sigma, self.lambda_max, self.epsilon, self.cdls_scope)
         d = sigma2 + lam * lam
         tol = self.rcond * self.rcond * sigma2[0]
-        if d.min() > tol:
-            h = 1.0 / d
+        if smallest > tol:  # then every d_i ≥ σ_i² > tol: no direction to drop (one comparison, not d.min())
+            b = (xdot @ u) / d
         else:  # an undamped (near-)zero singular value: drop that direction
-            h = np.divide(1.0, d, out=np.zeros(TWIST_DIM), where=d > tol)
-        qdot = (u @ (h * (xdot @ u))) @ jac
+            b = np.divide(xdot @ u, d, out=np.zeros(TWIST_DIM), where=d > tol)
+        qdot = (u @ b) @ jac
         return Solution(qdot, sigma, lam, xdot - jac @ qdot)
 
     def _sdls(self, jac: Array, xdot: Array, sigma: Array, u: Array) -> Solution:
