@@ -37,7 +37,7 @@ from gdls_ik.ros.cdr import Float64ArrayEncoder, JointStateDecoder, decode_twist
 from gdls_ik.ros.conversions import stamp, twist_values
 from gdls_ik.ros.msg_definitions import type_name
 from gdls_ik.ros.recorder import COMPRESSION, FORMAT_VERSION, McapRecorder, recording_file_name, started_at
-from gdls_ik.ros.runtime import EXECUTOR, EXECUTORS, Param, declare, main_for, robot_from_parameters
+from gdls_ik.ros.runtime import EXECUTOR, EXECUTORS, ROBOT_PARAMETERS, Param, declare, main_for, robot_from_parameters
 from gdls_ik.status import STATUS_FIELDS, STATUS_LABEL, StatusCode
 
 _IK = IkConfig()
@@ -46,10 +46,7 @@ DYNAMIC = tuple(n for n in IkConfig.names() if n != "rate_hz")
 #: Timer periods: a shorter one turns the timer into a busy loop.
 _PERIOD = interval(0.01, 3600.0)
 PARAMETERS: tuple[Param, ...] = (
-    Param("robot", "irb2000", "built-in robot name or robot YAML/URDF path (ignored when robot_description is set)"),
-    Param("robot_description", "", "URDF text; needs base_link and tip_link"),
-    Param("base_link", "", "URDF: first link of the chain"),
-    Param("tip_link", "", "URDF: tool link of the chain"),
+    *ROBOT_PARAMETERS,
     Param("base_frame", "base_link", "frame id of base-frame twists (empty frame_id means the base too)"),
     Param("tool_frame", "tool0", "frame id of tool-frame twists (twist_stamped only)"),
     Param("method", _IK.method, "resolver: gdls, dls, cdls, mdls, nakamura, sdls, pinv", read_only=False),

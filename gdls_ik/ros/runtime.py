@@ -57,8 +57,17 @@ def declare(node: Node, params: Sequence[Param], overrides: dict[str, Any] | Non
     return values
 
 
+#: The robot model parameters of every node that loads a model (read by :func:`robot_from_parameters`).
+ROBOT_PARAMETERS: tuple[Param, ...] = (
+    Param("robot", "irb2000", "built-in robot name or robot YAML/URDF path (ignored when robot_description is set)"),
+    Param("robot_description", "", "URDF text; needs base_link and tip_link"),
+    Param("base_link", "", "URDF: first link of the chain"),
+    Param("tip_link", "", "URDF: tool link of the chain"),
+)
+
+
 def robot_from_parameters(values: dict[str, Any]) -> Robot:
-    """The model the ``robot``, ``robot_description``, ``base_link`` and ``tip_link`` parameters name."""
+    """The model the ``robot``, ``robot_description``, ``base_link`` and ``tip_link`` parameters (``ROBOT_PARAMETERS``) name."""
     if values["robot_description"]:
         return load_robot(values["robot_description"], values["base_link"] or None, values["tip_link"] or None)
     if not values["robot"]:

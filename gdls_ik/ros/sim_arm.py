@@ -21,14 +21,11 @@ from gdls_ik.exceptions import InvalidInputError
 from gdls_ik.ik_config import RATE
 from gdls_ik.param_domain import POSITIVE
 from gdls_ik.ros.conversions import pose_message, stamp
-from gdls_ik.ros.runtime import EXECUTOR, EXECUTORS, Param, declare, main_for, robot_from_parameters
+from gdls_ik.ros.runtime import EXECUTOR, EXECUTORS, ROBOT_PARAMETERS, Param, declare, main_for, robot_from_parameters
 from gdls_ik.simulated_arm import SimulatedArm
 
 PARAMETERS: tuple[Param, ...] = (
-    Param("robot", "irb2000", "built-in robot name or robot YAML/URDF path"),
-    Param("robot_description", "", "URDF text; needs base_link and tip_link"),
-    Param("base_link", "", "URDF: first link of the chain"),
-    Param("tip_link", "", "URDF: tool link of the chain"),
+    *ROBOT_PARAMETERS,
     Param("base_frame", "base_link", "frame_id of ee_pose"),
     Param("rate_hz", 100.0, "integration and publishing rate (Hz)", domain=RATE),
     Param("command_timeout", 0.1, "a command older than this is dropped: the arm stops (s)", domain=POSITIVE),
