@@ -2,20 +2,33 @@
 
 ``ROS_HOME`` points into a temporary folder for the whole session: a node started without
 ``recording.folder`` records under ``$ROS_HOME/gdls_ik/recordings`` (and ROS logs under ``$ROS_HOME/log``),
-never into the user's ``~/.ros``.
+never into the user's ``~/.ros``. The header names it; a session that passes removes it, one with failures
+keeps it (its ROS logs) and says so.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 
 import numpy as np
 import pytest
 
-os.environ["ROS_HOME"] = tempfile.mkdtemp(prefix="gdls_ik_ros_home_")
+ROS_HOME = os.environ["ROS_HOME"] = tempfile.mkdtemp(prefix="gdls_ik_ros_home_")
 
 from gdls_ik import builtin_robots, load_robot
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    return f"ROS_HOME: {ROS_HOME}"
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    if exitstatus == pytest.ExitCode.TESTS_FAILED:
+        print(f"\nROS logs and recordings of this session kept in {ROS_HOME}")
+    else:
+        shutil.rmtree(ROS_HOME, ignore_errors=True)
 
 
 @pytest.fixture

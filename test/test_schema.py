@@ -101,3 +101,28 @@ def test_every_executable_answers_help_without_starting(executable, tmp_path):
         for name, parameter in default_schema()[executable].items():
             (row,) = [line for line in done.stdout.splitlines() if line.split()[:1] == [name]]
             assert parameter.domain.text in row, row
+
+
+def test_a_passing_test_session_leaves_no_ros_home_behind(tmp_path):
+    """conftest's session ROS_HOME (ROS logs, default recordings) is removed when the session passes: every
+    run of the suite used to leave one more gdls_ik_ros_home_* folder in /tmp."""
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-p",
+            "no:cacheprovider",
+            f"{Path(__file__).name}::test_config_ik_node_yaml_is_what_the_schema_writes",
+        ],
+        cwd=Path(__file__).parent,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    header = [line for line in done.stdout.splitlines() if line.startswith("ROS_HOME: ")]
+    assert header, done.stdout
+    home = Path(header[0].removeprefix("ROS_HOME: "))
+    assert home.name.startswith("gdls_ik_ros_home_")
+    assert not home.exists()
