@@ -299,7 +299,7 @@ def test_eigen_solver_against_lapack(rng):
 @NATIVE
 @pytest.mark.parametrize("factor", [1e-100, 1e-20, 1e20, 1e28])
 def test_far_scales_are_solved_alike(factor, rng):
-    """J scaled far from 1 (still ‖J‖² ≤ 1e60): the power-of-two scaling keeps Jacobi inside the float range."""
+    """J scaled far from 1 (still ‖J‖² ≤ 1e60): the power-of-two scaling keeps the eigen-solver inside the float range."""
     robot = load_robot("iiwa14")
     jac = robot.jacobian(random_configurations(robot, rng, 1)[0]) * factor
     lambda_max, epsilon = min(LAMBDA_MAX * factor, 1e6), float(np.clip(EPSILON * factor, 1e-12, 1e6))  # their domains

@@ -226,7 +226,7 @@ def test_what_stays_on_numpy(rng, monkeypatch):
 
 
 def limited(r: Resolver, max_sweeps: int) -> object:
-    """r's compiled solver with Jacobi stopped after ``max_sweeps`` sweeps (0: every row fails)."""
+    """r's compiled solver with its eigen-solver limited to ``max_sweeps`` sweeps (0: every row fails)."""
     code = compiled.METHOD_CODES[r.name]
     scope = compiled.SCOPE_CODES[r.cdls_scope]
     args = (code, r.lambda_max, r.epsilon, r.manipulability_threshold, r.rcond, scope, Solution)
@@ -242,7 +242,7 @@ def test_rows_without_convergence_are_listed_and_solved_on_numpy(workers, rng, m
     jac = robot.jacobian(random_configurations(robot, rng, count))
     zero = np.zeros(count, dtype=bool)
     zero[[0, 5, count // 2 - 1, count // 2, count // 2 + 3, count - 1]] = True
-    jac[zero] = 0.0  # a diagonal J·Jᵀ: Jacobi converges with no sweep at all
+    jac[zero] = 0.0  # a diagonal J·Jᵀ: the eigen-solver converges with no sweep at all
     xdot = rng.normal(size=(count, 6))
     r = Resolver("gdls", lambda_max=0.09, epsilon=0.037)
     reference = r._gram_batch(jac, xdot)

@@ -7,11 +7,11 @@
  * Resolver.solve and Robot.forward_and_jacobian call these first.  Anything they do not handle returns None,
  * and the caller takes the unchanged numpy / Pinocchio path, which converts, validates and raises the package's
  * own errors (so every message lives in one place): an input that is not a native float64 ndarray, a wrong
- * shape, more than GDLS_MAX_JOINTS joints, NaN or inf, ‖J‖² + ‖Ẋ‖² > 1e60, or no Jacobi convergence.
+ * shape, more than GDLS_MAX_JOINTS joints, NaN or inf, ‖J‖² + ‖Ẋ‖² > 1e60, or no eigen-solver convergence.
  *
  * The batch loops, behind the numpy path's validation (Resolver._checked_solve, SerialChain._check):
  *   Solver.batch(jacobian (N, 6, n), xdot (N, 6), qdot (N, n), sigma, damping, cartesian_error (N, 6))
- *       -> [rows without Jacobi convergence]   (those rows are NaN; the caller solves them on numpy)
+ *       -> [rows without eigen-solver convergence]   (those rows are NaN; the caller solves them on numpy)
  *   Chain.batch(q (N, n), pose (N, 4, 4), jacobian (N, 6, n)) -> None
  * write into the arrays they are given (float64, C-contiguous, aligned, the outputs writable and apart from the
  * inputs), with the GIL released: two threads on the two halves of a batch really run in parallel.
@@ -239,7 +239,8 @@ static PyObject *Solver_reduce(SolverObject *self, PyObject *unused)
 static PyMethodDef Solver_methods[] = {
     {"batch", (PyCFunction)(void (*)(void))Solver_batch, METH_FASTCALL,
      "batch(jacobian (N, 6, n), xdot (N, 6), qdot (N, n), sigma, damping, cartesian_error (N, 6)) -> [failed rows]:\n"
-     "the solve of every row into the given arrays, GIL released; a row without Jacobi convergence is NaN and listed"},
+     "the solve of every row into the given arrays, GIL released; a row without eigen-solver convergence is NaN and "
+     "listed"},
     {"__reduce__", (PyCFunction)Solver_reduce, METH_NOARGS, NULL},
     {NULL, NULL, 0, NULL},
 };
@@ -256,7 +257,8 @@ static PyTypeObject SolverType = {
     .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_VECTORCALL,
     .tp_doc = "Solver(method, lambda_max, epsilon, manipulability_threshold, rcond, scope, factory[, max_sweeps])(jacobian, xdot)\n"
               "-> factory(qdot, sigma, damping, cartesian_error), or None for anything the numpy path must decide\n"
-              "(max_sweeps: Jacobi's limit, 60; lower only to provoke non-convergence in tests)",
+              "(max_sweeps: the eigen-solver's limit, 60, on QL sweeps per eigenvalue and on Jacobi sweeps; lower only to "
+              "provoke non-convergence in tests)",
     .tp_new = Solver_new,
     .tp_dealloc = (destructor)Solver_dealloc,
     .tp_call = PyVectorcall_Call,
@@ -441,7 +443,8 @@ static PyObject *py_eigh6(PyObject *module, PyObject *g_obj)
 }
 
 static PyMethodDef module_methods[] = {
-    {"eigh6", py_eigh6, METH_O, "eigh6(g) -> (w descending, V, sweeps): cyclic Jacobi on a symmetric 6x6 (-1: no convergence)"},
+    {"eigh6", py_eigh6, METH_O,
+     "eigh6(g) -> (w descending, V, sweeps): Householder + QL, then Jacobi, on a symmetric 6x6 (-1: no convergence)"},
     {NULL, NULL, 0, NULL},
 };
 

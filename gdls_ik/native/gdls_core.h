@@ -6,8 +6,10 @@
  *   gdls_solve    gdls_ik/resolvers/resolver.py  Resolver._solve_single, with the damping laws of
  *                 gdls_ik/resolvers/methods/{pinv,dls,cdls,mdls,gdls,nakamura}.py
  * and the *_batch loops run them row after row over a batch (Resolver._gram_batch, SerialChain._batch).
- * The eigen-decomposition is cyclic Jacobi (Rutishauser's rotation) instead of LAPACK dsyev: for a 6x6 it is
- * short, always converges in practice (5-8 sweeps), and its eigenvectors are at least as accurate. */
+ * The eigen-decomposition (gdls_eigh6) is its own instead of LAPACK dsyev: Householder tridiagonalisation and
+ * implicit-shift QL, then cyclic Jacobi (Rutishauser's rotation) on QL's result, from the original matrix, which
+ * as a rule takes one sweep.  QL does the work fast; Jacobi gives the eigenvectors its accuracy on a graded J·Jᵀ,
+ * which QL (like dsyev) lacks. */
 #ifndef GDLS_CORE_H
 #define GDLS_CORE_H
 #include <float.h>
@@ -27,35 +29,174 @@ enum { GDLS_SMALLEST = 0, GDLS_SINGULAR, GDLS_ALL };
 typedef struct {
     int method, scope;
     double lambda_max, epsilon, threshold, rcond; /* threshold: nakamura's w₀ (manipulability_threshold) */
-    int max_sweeps;                               /* Jacobi's limit, GDLS_MAX_SWEEPS (lower only in tests) */
+    int max_sweeps;                               /* gdls_eigh6's limit, GDLS_MAX_SWEEPS (lower only in tests) */
 } gdls_params;
 
-/* Cyclic Jacobi on a symmetric 6x6 a (overwritten).  w gets the eigenvalues in descending order and the
- * columns of v (row-major) the eigenvectors.  Returns the number of sweeps, or -1 without convergence within
- * max_sweeps. */
-static int gdls_jacobi6(double a[GDLS_DIM][GDLS_DIM], double w[GDLS_DIM], double v[GDLS_DIM][GDLS_DIM], int max_sweeps)
+/* Householder tridiagonalisation of a symmetric 6x6 a (overwritten), as LAPACK's dsytd2 (lower) reduces it:
+ * a = Q·T·Qᵀ with T's diagonal in d and its off-diagonal in e (e[i] couples i and i + 1; e[5] = 0), and Qᵀ in qt.
+ * The reflectors are dlarfg's (v[0] = 1, τ in [1, 2]): no quantity in them exceeds the entries of a. */
+static void gdls_tridiagonal6(double a[GDLS_DIM][GDLS_DIM], double d[GDLS_DIM], double e[GDLS_DIM],
+                              double qt[GDLS_DIM][GDLS_DIM])
 {
-    double norm = 0.0;
-    for (int i = 0; i < GDLS_DIM; i++)
-        for (int j = 0; j < GDLS_DIM; j++) {
-            v[i][j] = (i == j);
-            norm += a[i][j] * a[i][j];
+    double vs[GDLS_DIM - 2][GDLS_DIM], taus[GDLS_DIM - 2];
+    for (int k = 0; k < GDLS_DIM - 2; k++) { /* H_k = I − τ·v·vᵀ zeroes a[k+2..5][k] */
+        double *v = vs[k];
+        const double x0 = a[k + 1][k];
+        double tail = 0.0;
+        for (int i = k + 2; i < GDLS_DIM; i++) tail += a[i][k] * a[i][k];
+        d[k] = a[k][k];
+        if (tail == 0.0) { /* already reduced (or below 1e-154 · max |a_ij|: nothing an eigenvalue could see) */
+            taus[k] = 0.0;
+            e[k] = x0;
+            continue;
         }
-    const double floor_abs = 1e-32 * sqrt(norm); /* far below the eps·‖A‖ accuracy of any eigenvalue */
+        const double beta = -copysign(sqrt(x0 * x0 + tail), x0);
+        const double tau = (beta - x0) / beta, scale = 1.0 / (x0 - beta);
+        taus[k] = tau;
+        e[k] = beta;
+        v[k + 1] = 1.0;
+        for (int i = k + 2; i < GDLS_DIM; i++) v[i] = a[i][k] * scale;
+        double p[GDLS_DIM], pv = 0.0; /* p = τ·A₂₂·v, then w = p − (τ·pᵀv / 2)·v and A₂₂ −= v·wᵀ + w·vᵀ */
+        for (int i = k + 1; i < GDLS_DIM; i++) {
+            double s = 0.0;
+            for (int j = k + 1; j < GDLS_DIM; j++) s += a[i][j] * v[j];
+            p[i] = tau * s;
+            pv += p[i] * v[i];
+        }
+        const double half = 0.5 * tau * pv;
+        for (int i = k + 1; i < GDLS_DIM; i++) p[i] -= half * v[i];
+        for (int i = k + 1; i < GDLS_DIM; i++)
+            for (int j = k + 1; j < GDLS_DIM; j++) a[i][j] -= v[i] * p[j] + p[i] * v[j];
+    }
+    d[GDLS_DIM - 2] = a[GDLS_DIM - 2][GDLS_DIM - 2];
+    d[GDLS_DIM - 1] = a[GDLS_DIM - 1][GDLS_DIM - 1];
+    e[GDLS_DIM - 2] = a[GDLS_DIM - 1][GDLS_DIM - 2];
+    e[GDLS_DIM - 1] = 0.0;
+    for (int i = 0; i < GDLS_DIM; i++)
+        for (int j = 0; j < GDLS_DIM; j++) qt[i][j] = (i == j);
+    for (int k = GDLS_DIM - 3; k >= 0; k--) { /* Qᵀ = H_3·H_2·H_1·H_0, built from the right: rows k+1.. only */
+        if (taus[k] == 0.0) continue;
+        const double *v = vs[k];
+        for (int r = k + 1; r < GDLS_DIM; r++) {
+            double s = 0.0;
+            for (int i = k + 1; i < GDLS_DIM; i++) s += qt[r][i] * v[i];
+            s *= taus[k];
+            for (int i = k + 1; i < GDLS_DIM; i++) qt[r][i] -= s * v[i];
+        }
+    }
+}
+
+/* The eigenvalues (d, unsorted) and eigenvectors (the rows of z) of a symmetric 6x6 a (overwritten):
+ * gdls_tridiagonal6, then QL with implicit Wilkinson shifts on T (EISPACK tql2, Numerical Recipes tqli), which
+ * deflates T from the top.  As LAPACK's dsteqr chooses between QL and QR, T is first turned end for end when its
+ * bottom diagonal entry is the smaller one, so that the smaller end deflates first.  An off-diagonal entry is
+ * negligible below floor_abs or, as in dsteqr, against its two diagonal neighbours.
+ *
+ * max_sweeps bounds the passes per eigenvalue, a pass being one convergence test and, when it fails, one QL sweep
+ * (a bulge chase up the unreduced block), as a Jacobi sweep ends with its test: 0 fails at once, 1 only accepts an
+ * a that tridiagonalises to diagonal (a zero or diagonal a).  Returns the largest number of QL sweeps any eigenvalue
+ * took (any limit above it gives the same result), or -1 when one needed max_sweeps or more. */
+static int gdls_ql6(double a[GDLS_DIM][GDLS_DIM], double d[GDLS_DIM], double z[GDLS_DIM][GDLS_DIM], double floor_abs,
+                    int max_sweeps)
+{
+    if (max_sweeps <= 0) return -1;
+    double e[GDLS_DIM];
+    gdls_tridiagonal6(a, d, e, z);
+    if (fabs(d[GDLS_DIM - 1]) < fabs(d[0])) { /* i -> 5 − i: d, e (e[5] stays 0) and z's rows */
+        for (int i = 0; i < GDLS_DIM / 2; i++) {
+            const int j = GDLS_DIM - 1 - i;
+            double t = d[i];
+            d[i] = d[j];
+            d[j] = t;
+            for (int k = 0; k < GDLS_DIM; k++) {
+                t = z[i][k];
+                z[i][k] = z[j][k];
+                z[j][k] = t;
+            }
+        }
+        for (int i = 0; i < (GDLS_DIM - 1) / 2; i++) {
+            const double t = e[i];
+            e[i] = e[GDLS_DIM - 2 - i];
+            e[GDLS_DIM - 2 - i] = t;
+        }
+    }
+    const double eps2 = DBL_EPSILON * DBL_EPSILON;
+    int most = 0;
+    for (int l = 0; l < GDLS_DIM; l++) {
+        int sweeps = 0;
+        for (;;) {
+            int m = l;
+            for (; m < GDLS_DIM - 1; m++) {
+                const double em = fabs(e[m]);
+                if (em <= floor_abs || em * em <= eps2 * fabs(d[m] * d[m + 1])) {
+                    e[m] = 0.0;
+                    break;
+                }
+            }
+            if (m == l) break;
+            if (++sweeps >= max_sweeps) return -1;
+            /* the shift: the eigenvalue of T's 2x2 block [l, l+1] nearer d[l] */
+            double g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+            double r = fabs(g) < 1e150 ? sqrt(g * g + 1.0) : fabs(g);
+            g = d[m] - d[l] + e[l] / (g + copysign(r, g));
+            double s = 1.0, c = 1.0, p = 0.0;
+            int i = m - 1;
+            for (; i >= l; i--) {
+                const double f = s * e[i], b = c * e[i], rr = f * f + g * g;
+                r = rr > 1e-280 ? sqrt(rr) : hypot(f, g); /* hypot only where the squares could underflow */
+                e[i + 1] = r;
+                if (r == 0.0) { /* f = g = 0: the block splits here */
+                    d[i + 1] -= p;
+                    e[m] = 0.0;
+                    break;
+                }
+                s = f / r;
+                c = g / r;
+                g = d[i + 1] - p;
+                r = (d[i] - g) * s + 2.0 * c * b;
+                p = s * r;
+                d[i + 1] = g + p;
+                g = c * r - b;
+                double *zi = z[i], *zn = z[i + 1];
+                for (int k = 0; k < GDLS_DIM; k++) {
+                    const double t = zn[k];
+                    zn[k] = s * zi[k] + c * t;
+                    zi[k] = c * zi[k] - s * t;
+                }
+            }
+            if (r == 0.0 && i >= l) continue;
+            d[l] -= p;
+            e[l] = g;
+            e[m] = 0.0;
+        }
+        if (sweeps > most) most = sweeps;
+    }
+    return most;
+}
+
+/* Cyclic Jacobi (Rutishauser's rotation) on a symmetric 6x6 a (overwritten), its rotations accumulated onto the
+ * rows of vt (an orthonormal basis on entry).  w gets the eigenvalues in descending order and the columns of v
+ * (row-major) the rows of vt in that order.  Returns the number of sweeps that rotated, or -1 without convergence
+ * within max_sweeps sweeps (the last one being the test that finds nothing left to rotate). */
+static int gdls_jacobi6(double a[GDLS_DIM][GDLS_DIM], double vt[GDLS_DIM][GDLS_DIM], double w[GDLS_DIM],
+                        double v[GDLS_DIM][GDLS_DIM], double floor_abs, int max_sweeps)
+{
     int sweep = 0;
     for (; sweep < max_sweeps; sweep++) {
         int rotated = 0;
         for (int p = 0; p < GDLS_DIM - 1; p++) {
             for (int q = p + 1; q < GDLS_DIM; q++) {
-                const double apq = a[p][q];
+                const double apq = a[p][q], diff = a[q][q] - a[p][p];
                 const double mag = fabs(apq);
-                /* negligible absolutely, or against the two diagonal entries (relative accuracy) */
-                if (mag <= floor_abs || mag <= DBL_EPSILON * sqrt(fabs(a[p][p]) * fabs(a[q][q]))) {
+                /* negligible absolutely, against the gap (a rotation by less than eps would change neither the
+                 * vectors nor, by apq²/gap, the values), or against the two diagonal entries (relative accuracy) */
+                if (mag <= floor_abs || mag <= DBL_EPSILON * fabs(diff)
+                    || mag <= DBL_EPSILON * sqrt(fabs(a[p][p]) * fabs(a[q][q]))) {
                     a[p][q] = a[q][p] = 0.0;
                     continue;
                 }
                 rotated = 1;
-                const double theta = (a[q][q] - a[p][p]) / (2.0 * apq);
+                const double theta = diff / (2.0 * apq);
                 double t;
                 if (fabs(theta) > 1e150)
                     t = 0.5 / theta;
@@ -71,35 +212,75 @@ static int gdls_jacobi6(double a[GDLS_DIM][GDLS_DIM], double w[GDLS_DIM], double
                         a[r][p] = a[p][r] = g - s * (h + g * tau);
                         a[r][q] = a[q][r] = h + s * (g - h * tau);
                     }
-                    const double g = v[r][p], h = v[r][q];
-                    v[r][p] = g - s * (h + g * tau);
-                    v[r][q] = h + s * (g - h * tau);
+                }
+                double *vp = vt[p], *vq = vt[q];
+                for (int k = 0; k < GDLS_DIM; k++) {
+                    const double g = vp[k], h = vq[k];
+                    vp[k] = g - s * (h + g * tau);
+                    vq[k] = h + s * (g - h * tau);
                 }
             }
         }
         if (!rotated) break;
     }
     if (sweep == max_sweeps) return -1;
-    for (int i = 0; i < GDLS_DIM; i++) w[i] = a[i][i];
-    for (int i = 0; i < GDLS_DIM - 1; i++) { /* selection sort, descending; the columns of v follow */
+    int order[GDLS_DIM]; /* descending, by selection */
+    for (int i = 0; i < GDLS_DIM; i++) order[i] = i;
+    for (int i = 0; i < GDLS_DIM - 1; i++) {
         int k = i;
         for (int j = i + 1; j < GDLS_DIM; j++)
-            if (w[j] > w[k]) k = j;
-        if (k != i) {
-            double t = w[i];
-            w[i] = w[k];
-            w[k] = t;
-            for (int r = 0; r < GDLS_DIM; r++) {
-                t = v[r][i];
-                v[r][i] = v[r][k];
-                v[r][k] = t;
-            }
-        }
+            if (a[order[j]][order[j]] > a[order[k]][order[k]]) k = j;
+        const int t = order[i];
+        order[i] = order[k];
+        order[k] = t;
+    }
+    for (int i = 0; i < GDLS_DIM; i++) {
+        w[i] = a[order[i]][order[i]];
+        for (int r = 0; r < GDLS_DIM; r++) v[r][i] = vt[order[i]][r];
     }
     return sweep;
 }
 
-/* gdls_jacobi6 after scaling a by a power of two (exact) so that max |a_ij| lies in [0.5, 1): nothing inside
+/* The eigen-decomposition of a symmetric 6x6 a (left unchanged): w gets the eigenvalues in descending order and
+ * the columns of v (row-major) the eigenvectors.
+ *
+ * Householder + QL (gdls_ql6) is fast, but its eigenvectors are only accurate to eps·‖A‖ / gap.  Where J·Jᵀ is
+ * graded (rows in different units) and its small eigenvalues lie close together, their vectors mix by ~1e-13, and
+ * q̇ of the damped methods strays from an SVD of J by up to ~3e-12, as with LAPACK's dsyev.  Cyclic Jacobi keeps
+ * such vectors accurate (Demmel & Veselić 1992), but takes 5-8 sweeps from the identity.  So Jacobi starts from
+ * QL's vectors Z instead, on B = Zᵀ·A·Z formed from the original a: B is diagonal to rounding, and Jacobi takes,
+ * as a rule, one sweep (most pairs below its thresholds) and its test sweep.  The vectors then agree with an SVD
+ * of J as well as Jacobi's alone did (q̇ within 4e-13 of the SVD's, 7e-13 with Jacobi alone), and the whole takes
+ * 1.5 µs where Jacobi alone took 2.6 (a C loop over robots' J·Jᵀ).
+ * max_sweeps bounds both stages (see gdls_ql6).  Returns the larger of their counts, or -1. */
+static int gdls_eigen6(double a[GDLS_DIM][GDLS_DIM], double w[GDLS_DIM], double v[GDLS_DIM][GDLS_DIM], int max_sweeps)
+{
+    double norm = 0.0;
+    for (int i = 0; i < GDLS_DIM; i++)
+        for (int j = 0; j < GDLS_DIM; j++) norm += a[i][j] * a[i][j];
+    const double floor_abs = 1e-32 * sqrt(norm); /* far below the eps·‖A‖ accuracy of any eigenvalue */
+    double b[GDLS_DIM][GDLS_DIM], d[GDLS_DIM], z[GDLS_DIM][GDLS_DIM], az[GDLS_DIM][GDLS_DIM];
+    memcpy(b, a, sizeof b);
+    const int ql = gdls_ql6(b, d, z, floor_abs, max_sweeps);
+    if (ql < 0) return -1;
+    for (int j = 0; j < GDLS_DIM; j++) /* az[j] = A·z_j, then b_ij = z_i·az[j] (the upper half, mirrored) */
+        for (int r = 0; r < GDLS_DIM; r++) {
+            double s = 0.0;
+            for (int k = 0; k < GDLS_DIM; k++) s += a[r][k] * z[j][k];
+            az[j][r] = s;
+        }
+    for (int i = 0; i < GDLS_DIM; i++)
+        for (int j = i; j < GDLS_DIM; j++) {
+            double s = 0.0;
+            for (int r = 0; r < GDLS_DIM; r++) s += z[i][r] * az[j][r];
+            b[i][j] = b[j][i] = s;
+        }
+    const int sweeps = gdls_jacobi6(b, z, w, v, floor_abs, max_sweeps);
+    if (sweeps < 0) return -1;
+    return ql > sweeps ? ql : sweeps;
+}
+
+/* gdls_eigen6 after scaling a by a power of two (exact) so that max |a_ij| lies in [0.5, 1): nothing inside
  * over- or underflows, whatever the size of J.  While 2^±ex is a normal number, a product with it is ldexp's
  * result exactly (both round the exact a·2^k once), at a fraction of the cost of 42 ldexp calls. */
 static int gdls_eigh6(double a[GDLS_DIM][GDLS_DIM], double w[GDLS_DIM], double v[GDLS_DIM][GDLS_DIM], int max_sweeps)
@@ -116,7 +297,7 @@ static int gdls_eigh6(double a[GDLS_DIM][GDLS_DIM], double w[GDLS_DIM], double v
         for (int i = 0; i < GDLS_DIM; i++)
             for (int j = 0; j < GDLS_DIM; j++) a[i][j] = normal ? a[i][j] * down : ldexp(a[i][j], -ex);
     }
-    const int sweeps = gdls_jacobi6(a, w, v, max_sweeps);
+    const int sweeps = gdls_eigen6(a, w, v, max_sweeps);
     if (ex != 0) {
         const double up = normal ? ldexp(1.0, ex) : 0.0;
         for (int i = 0; i < GDLS_DIM; i++) w[i] = normal ? w[i] * up : ldexp(w[i], ex);
@@ -172,7 +353,7 @@ static void gdls_damping(const gdls_params *P, const double sigma[GDLS_DIM], dou
 }
 
 /* jac row-major (6, n), 1 ≤ n ≤ GDLS_MAX_JOINTS.  Writes qdot (n), sigma, lam, err (6).  Returns 0, or -1 when
- * Jacobi did not converge (the caller then hands the problem back to the numpy path). */
+ * gdls_eigh6 did not converge (the caller then hands the problem back to the numpy path). */
 static int gdls_solve(const gdls_params *P, const double *jac, ptrdiff_t n, const double x[GDLS_DIM], double *qdot,
                       double sigma[GDLS_DIM], double lam[GDLS_DIM], double err[GDLS_DIM])
 {
@@ -216,7 +397,7 @@ static int gdls_solve(const gdls_params *P, const double *jac, ptrdiff_t n, cons
 }
 
 /* gdls_solve on count configurations, rows of contiguous row-major arrays: jac (count, 6, n), x (count, 6); qdot
- * (count, n), sigma, lam, err (count, 6).  A row without Jacobi convergence gets NaN in its four outputs and its
+ * (count, n), sigma, lam, err (count, 6).  A row without eigh6 convergence gets NaN in its four outputs and its
  * index in failed (room for count entries).  Returns the number of such rows.  No Python API: runs without the GIL. */
 static ptrdiff_t gdls_solve_batch(const gdls_params *P, ptrdiff_t count, ptrdiff_t n, const double *jac, const double *x,
                                   double *qdot, double *sigma, double *lam, double *err, ptrdiff_t *failed)
