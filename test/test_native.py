@@ -296,6 +296,84 @@ def test_eigen_solver_against_lapack(rng):
             np.testing.assert_allclose(v.T @ v, np.eye(6), rtol=0, atol=1e-14)
 
 
+def spectra(rng: np.random.Generator) -> list[np.ndarray]:
+    """Eigenvalues to build test matrices from: graded down to 1e-14, clustered, repeated, rank-deficient."""
+    out = [
+        10.0 ** -np.sort(rng.uniform(0.0, 14.0, size=6)),  # graded
+        1.0 + np.array([0.0, 1e-15, -1e-15, 1e-10, 3e-10, -2e-10]),  # one tight cluster
+        np.array([2.0, 2.0, 2.0, 1e-6, 1e-6 * (1.0 + 1e-9), 0.0]),  # repeated, a small close pair, a zero
+        np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0]),
+    ]
+    for rank in range(6):  # exact zeros
+        values = np.zeros(6)
+        values[:rank] = 10.0 ** rng.uniform(-8.0, 0.0, size=rank)
+        out.append(values)
+    return out
+
+
+@NATIVE
+def test_eigen_solver_on_graded_clustered_and_rank_deficient_spectra(rng):
+    for _ in range(40):
+        q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+        for values in spectra(rng):
+            g = (q * (values * 10.0 ** rng.uniform(-6.0, 6.0))) @ q.T
+            g = 0.5 * (g + g.T)
+            w, v, sweeps = compiled.fast.eigh6(g)
+            norm = np.linalg.norm(g, 2) if values[0] else 1.0
+            assert 0 <= sweeps <= 12
+            assert np.all(np.isfinite(w)) and np.all(np.isfinite(v)) and np.all(np.diff(w) <= 0.0)
+            np.testing.assert_allclose(w, np.linalg.eigvalsh(g)[::-1], rtol=0, atol=1e-13 * norm)
+            np.testing.assert_allclose((v * w) @ v.T, g, rtol=0, atol=1e-13 * norm)
+            np.testing.assert_allclose(v.T @ v, np.eye(6), rtol=0, atol=1e-13)
+
+
+def jacobi_longdouble(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cyclic Jacobi in long double (eps 1e-19 on x86-64): a reference as accurate on a graded matrix as Jacobi is."""
+    a, v = g.astype(np.longdouble), np.eye(6, dtype=np.longdouble)
+    tiny = np.finfo(np.longdouble).eps * 1e-3
+    for _ in range(30):
+        rotated = False
+        for p in range(5):
+            for q in range(p + 1, 6):
+                if abs(a[p, q]) <= tiny * np.sqrt(abs(a[p, p] * a[q, q])):
+                    continue
+                rotated = True
+                theta = (a[q, q] - a[p, p]) / (2 * a[p, q])
+                t = (1 if theta >= 0 else -1) / (abs(theta) + np.sqrt(1 + theta * theta))
+                c = 1 / np.sqrt(1 + t * t)
+                s = t * c
+                a[[p, q]] = c * a[p] - s * a[q], s * a[p] + c * a[q]
+                a[:, [p, q]] = np.stack([c * a[:, p] - s * a[:, q], s * a[:, p] + c * a[:, q]], axis=1)
+                v[:, [p, q]] = np.stack([c * v[:, p] - s * v[:, q], s * v[:, p] + c * v[:, q]], axis=1)
+                a[p, q] = a[q, p] = 0
+        if not rotated:
+            break
+    order = np.argsort(np.diag(a))[::-1]
+    return np.diag(a)[order], v[:, order]
+
+
+@NATIVE
+def test_eigen_solver_is_as_accurate_as_jacobi_on_graded_matrices(rng):
+    """G = D·C·D (C a unit-diagonal matrix of κ ≤ 30, D from 1 down to 1e-4): J·Jᵀ with rows in different units.
+    Jacobi gets every eigenvalue to a few eps relative and the vectors to a few eps; Householder + QL alone is off
+    by 1e-8 relative on the small ones, and the damped solves by up to ~3e-12 against an SVD of J."""
+    for trial in range(30):
+        q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+        values = rng.uniform(0.1, 3.0, size=6)
+        if trial % 2:
+            values[-1] = values[-2] * (1.0 + 1e-3 * rng.uniform())  # a close pair
+        c = (q * values) @ q.T
+        c /= np.sqrt(np.outer(np.diag(c), np.diag(c)))
+        d = 10.0 ** -rng.uniform(0.0, 4.0, size=6)
+        g = d[:, None] * c * d[None, :]
+        g = 0.5 * (g + g.T)
+        w_ref, v_ref = jacobi_longdouble(g)
+        w, v, _ = compiled.fast.eigh6(g)
+        assert np.max(np.abs(w - w_ref) / w_ref) <= 1e-13
+        sign = np.sign(np.sum(v * v_ref.astype(float), axis=0))
+        assert np.max(np.abs(v - v_ref * sign)) <= 1e-13
+
+
 @NATIVE
 @pytest.mark.parametrize("factor", [1e-100, 1e-20, 1e20, 1e28])
 def test_far_scales_are_solved_alike(factor, rng):
