@@ -22,7 +22,7 @@ METHOD_CODES = {"pinv": 0, "dls": 1, "cdls": 2, "mdls": 3, "gdls": 4, "nakamura"
 SCOPE_CODES = {"smallest": 0, "singular": 1, "all": 2}
 ENVIRONMENT = "GDLS_IK_NATIVE"
 #: A compiled batch solve from this many rows on is split over two threads (gdls_ik.batching.map_halves): a row
-#: costs ~3.5 µs, the hand-off to the pool ~40 µs. Its FK + J (~0.2 µs a row) splits from batching.MIN_SPLIT.
+#: costs ~2 µs, the hand-off to the pool ~40 µs. Its FK + J (~0.2 µs a row) splits from batching.MIN_SPLIT.
 MIN_SPLIT_SOLVE = 1024
 
 

@@ -15,7 +15,7 @@ singular values that are exactly zero, and they are reported as such. Directions
 exact singularity in any method; ė_x then holds their whole component.
 
 One configuration runs in C when the optional extension is built (:mod:`gdls_ik.compiled`: the same
-equations, with a Jacobi eigen-solver instead of LAPACK's ``syev``); ``_solve_single`` below is the numpy
+equations, with its own eigen-solver instead of LAPACK's ``syev``); ``_solve_single`` below is the numpy
 reference it is tested against and the fallback. A batch runs the same C solve row after row, with the GIL
 released (``_compiled_batch``), behind the numpy path's checks; ``_gram_batch`` is its reference, and solves the
 rows the C eigen-solver did not converge on. sdls, the rules and array-valued parameters always run on numpy.
