@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import Twist, TwistStamped
@@ -41,6 +43,22 @@ def test_float64_array_encoding_matches_rclpy(label, size, rng):
     back = deserialize_message(mine, Float64MultiArray)
     np.testing.assert_array_equal(back.data, values)
     assert [d.label for d in back.layout.dim] == ([label] if label else [])
+
+
+@pytest.mark.parametrize("size", [1, 6, 7])
+def test_float64_array_encoding_is_the_same_for_every_kind_of_input(size, rng):
+    """Lists, float64 vectors (the bytes copied), strided views, float32 and big-endian arrays: one encoding."""
+    values = rng.normal(size=size)
+    values[0] = -0.0
+    encoder = Float64ArrayEncoder(size, STATUS_LABEL)
+    reference = encoder.encode(values.tolist())
+    wide = np.repeat(values, 2)
+    for given in (values, wide[::2], values.astype(">f8"), np.asfortranarray(values), tuple(values.tolist())):
+        assert encoder.encode(given) == reference
+    assert encoder.encode(values.astype(np.float32)) == encoder.encode(values.astype(np.float32).tolist())
+    for wrong in (np.zeros(size + 1), np.zeros((1, size)), [0.0] * (size + 1)):
+        with pytest.raises(struct.error):
+            encoder.encode(wrong)
 
 
 def test_twist_decoding_matches_rclpy(rng):

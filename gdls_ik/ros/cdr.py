@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 LITTLE_ENDIAN = b"\x00\x01\x00\x00"  # CDR_LE encapsulation header
 _U32 = struct.Struct("<I")
+_LITTLE_F8 = np.dtype("<f8")  # numpy's float64 dtype itself on a little-endian host (compared with ``is``)
 _TWIST = struct.Struct("<6d")
 _TWIST_SIZE = 4 + _TWIST.size
 #: The largest JointState ik_node decodes (bytes): 1024 joints with 24-character names and all three arrays fit.
@@ -112,9 +113,14 @@ class Float64ArrayEncoder:
         align(8)  # also for no values: Fast CDR pads the message the same way
         self._prefix = LITTLE_ENDIAN + bytes(body)
         self._values = struct.Struct(f"<{size}d")
+        self._shape = (size,)
         self.size = size
 
     def encode(self, values: Sequence[float] | NDArray[np.float64]) -> bytes:
+        # A little-endian float64 vector's own bytes are the CDR values: 0.1 µs instead of pack(*array)'s ~1 µs
+        # (iterating an ndarray makes a numpy scalar per value). Any other input is packed (and checked) by struct.
+        if type(values) is np.ndarray and values.dtype is _LITTLE_F8 and values.shape == self._shape:
+            return self._prefix + values.tobytes()
         return self._prefix + self._values.pack(*values)
 
 
