@@ -663,3 +663,47 @@ def test_status_decimation_publishes_every_nth_status_and_every_change_of_code_a
     assert codes[last_ok + 1] == StatusCode.STALE_COMMAND, codes  # the stop is published the cycle it happens
     changes = sum(1 for a, b in itertools.pairwise(codes) if a != b)
     assert changes >= 1 and len(probe.status) >= changes + 1
+
+
+def test_the_status_is_published_while_something_subscribes_and_recorded_always(ros, irb, tmp_path):
+    """~/status costs no publish while nobody subscribes (a write per 1 kHz cycle for no reader); a subscriber
+    that comes gets it from the matched event on, one that leaves stops it; the recording has every status."""
+    overrides = {"rate_hz": 200.0, "recording.folder": str(tmp_path), "recording.file": "status.mcap"}
+    node = ros.add(IkNode(overrides=overrides, **ros.kwargs()))
+    published: list[bytes] = []
+    publish = node._status_pub.publish
+    node._status_pub.publish = lambda data: (published.append(data), publish(data))  # type: ignore[method-assign]
+    feeder = ros.node("feeder")
+    twists = feeder.create_publisher(Twist, "twist_cmd", 10)
+    states = feeder.create_publisher(JointState, "joint_states", 10)
+
+    def feed(seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            twists.publish(twist_message([0.02, 0.0, 0.0, 0.0, 0.0, 0.0]))
+            states.publish(JointState(name=NAMES, position=GENERIC.tolist()))
+            ros.spin_for(0.01)
+
+    def ok_cycles() -> int:
+        return node.controller.counters.cycles if node.controller is not None else 0
+
+    assert ros.spin_until(lambda: node.controller is not None)
+    feed(0.5)
+    assert ok_cycles() > 50 and published == []  # nobody listens: not one publish
+    listener = ros.node("listener")
+    heard: list[Float64MultiArray] = []
+    subscription = listener.create_subscription(Float64MultiArray, "ik_node/status", heard.append, 100)
+    deadline = time.monotonic() + 10.0
+    while len(heard) < 20 and time.monotonic() < deadline:
+        feed(0.05)
+    assert len(heard) >= 20 and len(published) >= len(heard)
+    assert unpack_status(np.array(heard[-1].data))["code"] in (StatusCode.OK, StatusCode.DAMPING)
+    listener.destroy_subscription(subscription)
+    assert ros.spin_until(lambda: not node._status_read)
+    count = len(published)
+    feed(0.3)
+    assert len(published) == count  # gone again
+    cycles = ok_cycles()
+    node.close()
+    recorded = read_recording(tmp_path / "status.mcap")
+    assert recorded.topics[f"{ros.namespace}/ik_node/status"].count >= cycles - 1

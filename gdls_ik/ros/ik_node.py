@@ -27,6 +27,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -94,7 +95,12 @@ class IkNode(Node):
         self._twist_type = TwistStamped if self._stamped else Twist
 
         self.command_interface = str(values["command_interface"])
-        self._status_pub = self.create_publisher(Float64MultiArray, "~/status", 10)
+        # ~/status goes out only while something subscribes (the recording keeps every status either way):
+        # a publish nobody reads still costs Fast DDS's write, ~1-2 µs of each 1 kHz cycle.
+        self._status_pub = self.create_publisher(
+            Float64MultiArray, "~/status", 10, event_callbacks=PublisherEventCallbacks(matched=self._on_status_matched)
+        )
+        self._status_read = self._status_pub.get_subscription_count() > 0
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # Outputs are serialized by hand (gdls_ik.ros.cdr: the bytes rclpy would produce, ~15x cheaper).
         self._state_decoder = JointStateDecoder()
@@ -382,7 +388,7 @@ class IkNode(Node):
             self._status_code = None  # the next cycle's status is a change: published
             if command is None:
                 command = self._stop()
-        if status is not None:
+        if status is not None and self._status_read:
             self._status_pub.publish(status)
         recorder = self.recorder
         if recorder is not None:  # never raises: a failure stops the recording
@@ -404,6 +410,9 @@ class IkNode(Node):
             window["peak_null_task_error"] = values[_NULL_ERROR]
         if cycle.solved and values[1] < window["min_sigma"]:  # other cycles report the last solved σ (out of date)
             window["min_sigma"] = values[1]
+
+    def _on_status_matched(self, info: QoSPublisherMatchedInfo) -> None:
+        self._status_read = info.current_count > 0
 
     def _status_due(self, code: StatusCode) -> bool:
         """Whether this cycle publishes its status: every ``status_decimation``-th cycle, and on a new code."""
@@ -441,6 +450,7 @@ class IkNode(Node):
             self._internal_error(error)
 
     def _publish_diagnostics(self) -> None:
+        self._status_read = self._status_pub.get_subscription_count() > 0  # should a matched event go missing
         window, config = self._window, self.config
         counters = self.controller.counters if self.controller is not None else Counters()
         codes = window["codes"]
