@@ -59,7 +59,8 @@ DYNAMIC = tuple(name for name in PARAMETERS.runtime() if name in IkConfig.parame
 _WARN_EVERY = 1.0  # s, throttle of the rejected-input warnings
 #: Joint states a cycle looks back over, newest first: a sender of garbage beside the driver cannot hide it.
 STATE_RING = 8
-#: Received messages waiting for the next cycle's recording, at most; beyond, the oldest are dropped, counted.
+#: Messages waiting to be recorded (received since the last cycle, and its outputs), at most; beyond, the oldest
+#: are dropped, counted.
 RECORD_BACKLOG = 20_000
 _NULL_SPEED, _NULL_ERROR = STATUS_FIELDS.index("null_speed"), STATUS_FIELDS.index("null_task_error")
 
@@ -84,7 +85,7 @@ class IkNode(Node):
         self._twist_used: tuple[bytes, float] | None = None
         self._states: collections.deque[tuple[bytes, float]] = collections.deque(maxlen=STATE_RING)
         self._refused_state = b""
-        self._to_record: collections.deque[tuple[str, bytes, int]] = collections.deque(maxlen=RECORD_BACKLOG)
+        self._to_record: collections.deque[tuple[str, bytes, int | None]] = collections.deque(maxlen=RECORD_BACKLOG)
         self.recording_dropped = 0
         self._gates = {"twist": Gate(_WARN_EVERY), "state": Gate(_WARN_EVERY), "internal": Gate(_WARN_EVERY)}
         self._mismatch_told = ""
@@ -287,7 +288,7 @@ class IkNode(Node):
             self._internal_error(error)
         self._cycle(now, wall)  # publishes, whatever fails inside
         try:
-            self._record_inputs()  # after the outputs: recording stays out of the latency
+            self._record_pending()  # after the outputs: recording stays out of the latency
         except Exception as error:  # noqa: BLE001
             self._internal_error(error)
 
@@ -352,13 +353,13 @@ class IkNode(Node):
         if gate.open():  # one comparison when closed: rclpy's own throttle costs ~0.2 ms a call
             self.get_logger().warning(text + gate.suppressed_note())
 
-    def _record_inputs(self) -> None:
-        pending, recorder = self._to_record, self.recorder
+    def _record_pending(self) -> None:
+        """The inputs received since the last cycle and that cycle's outputs, in one call."""
+        recorder = self.recorder
         if recorder is None:
-            pending.clear()
+            self._to_record.clear()
             return
-        while pending:
-            recorder.record(*pending.popleft())  # never raises: a failure stops the recording
+        recorder.record_all(self._to_record)  # never raises: a failure stops the recording
 
     def _record(self, key: str, data: bytes, log_time: int | None = None) -> None:
         if self.recorder is not None:
@@ -390,14 +391,13 @@ class IkNode(Node):
                 command = self._stop()
         if status is not None and self._status_read:
             self._status_pub.publish(status)
-        recorder = self.recorder
-        if recorder is not None:  # never raises: a failure stops the recording
+        if self.recorder is not None:  # recorded with the cycle's inputs once it has published (_record_pending)
             if command is not None:
-                recorder.record("command", command, wall)
+                self._keep_for_recording("command", command, wall)
             if self._records_qdot and cycle is not None:  # position/trajectory: the q̇ behind the command
-                recorder.record("joint_velocity", self._output.velocities(cycle.qdot), wall)
+                self._keep_for_recording("joint_velocity", self._output.velocities(cycle.qdot), wall)
             if status is not None:
-                recorder.record("status", status, wall)
+                self._keep_for_recording("status", status, wall)
         if cycle is None:
             return
         window, values = self._window, cycle.status
@@ -532,7 +532,7 @@ class IkNode(Node):
         """Finish the recording (summary and footer); called on SIGINT/SIGTERM. Inputs received since the last
         cycle are recorded first: nothing the node received is missing from its recording."""
         try:
-            self._record_inputs()
+            self._record_pending()
         except Exception as error:  # noqa: BLE001 - the recording must still be finished
             self._internal_error(error)
         recorder, self.recorder = self.recorder, None

@@ -26,6 +26,7 @@ a sender's stamp is data, not something that may break the file.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import glob
 import os
@@ -334,14 +335,23 @@ class RunRecorder:
 
     def record(self, key: str, data: bytes, log_time: int | None = None) -> None:
         """Write one serialized message of topic ``key`` received (or sent) at ``log_time`` ns (default: now)."""
+        self.record_all(collections.deque(((key, data, log_time),)))
+
+    def record_all(self, pending: collections.deque[tuple[str, bytes, int | None]]) -> None:
+        """Write and remove every (topic key, serialized message, log_time ns or None: now) of ``pending``, in
+        order: what a cycle received and sent, in one call (a Python frame less per message at 1 kHz)."""
         writer = self.writer
         if writer is None:
+            pending.clear()
             return
-        writer.write(self.channels[key], data, log_time)  # never raises: a failure sets writer.error
+        channels, write, count = self.channels, writer.write, len(pending)
+        while pending:
+            key, data, log_time = pending.popleft()
+            write(channels[key], data, log_time)  # never raises: a failure sets writer.error, and closes it
         if writer.error:
             self._failed()
             return
-        self._writes_since_check += 1
+        self._writes_since_check += count
         if self._writes_since_check >= _CHECK_EVERY:
             self._writes_since_check = 0
             self._maybe_split()
