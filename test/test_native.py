@@ -353,25 +353,45 @@ def jacobi_longdouble(g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @NATIVE
-def test_eigen_solver_is_as_accurate_as_jacobi_on_graded_matrices(rng):
-    """G = D·C·D (C a unit-diagonal matrix of κ ≤ 30, D from 1 down to 1e-4): J·Jᵀ with rows in different units.
-    Jacobi gets every eigenvalue to a few eps relative and the vectors to a few eps; Householder + QL alone is off
-    by 1e-8 relative on the small ones, and the damped solves by up to ~3e-12 against an SVD of J."""
-    for trial in range(30):
+@pytest.mark.parametrize("grading", [4.0, 10.0])
+def test_eigen_solver_is_as_accurate_as_jacobi_on_graded_matrices(grading, rng):
+    """G = D·C·D (C a unit-diagonal matrix of κ ≤ 30, D from 1 down to 10^-grading): J·Jᵀ with rows in different
+    units. Jacobi gets every eigenvalue to a few eps relative and the vectors to a few eps; Householder + QL alone
+    is off by 1e-8 relative on the small ones, and the damped solves by up to ~3e-12 against an SVD of J. (A Jacobi
+    that skips rotations smaller than eps·gap was up to 1.5e-12 off at 1e-10, 3e-6 at 1e-14.)"""
+    for trial in range(200):
         q, _ = np.linalg.qr(rng.normal(size=(6, 6)))
         values = rng.uniform(0.1, 3.0, size=6)
         if trial % 2:
             values[-1] = values[-2] * (1.0 + 1e-3 * rng.uniform())  # a close pair
         c = (q * values) @ q.T
         c /= np.sqrt(np.outer(np.diag(c), np.diag(c)))
-        d = 10.0 ** -rng.uniform(0.0, 4.0, size=6)
+        d = 10.0 ** -rng.uniform(0.0, grading, size=6)
         g = d[:, None] * c * d[None, :]
         g = 0.5 * (g + g.T)
         w_ref, v_ref = jacobi_longdouble(g)
         w, v, _ = compiled.fast.eigh6(g)
-        assert np.max(np.abs(w - w_ref) / w_ref) <= 1e-13
+        assert np.max(np.abs(w - w_ref) / w_ref) <= 1e-14
         sign = np.sign(np.sum(v * v_ref.astype(float), axis=0))
         assert np.max(np.abs(v - v_ref * sign)) <= 1e-13
+
+
+@NATIVE
+@pytest.mark.parametrize("coupling", [1e-150, 1e-154, 1e-156, 1e-158, 1e-160, 1e-162, 1e-165])
+def test_eigen_solver_with_off_diagonal_entries_near_the_bottom_of_the_float_range(coupling, rng):
+    """diag(1..6) coupled by entries whose squares are subnormal: the Householder step drops a column below
+    DBL_MIN in norm² instead of building a reflector from digits it lacks (which gave eigenvalues 2e-2 off and
+    V non-orthogonal by 1e-2 at 1e-160, with success reported); and the same through a damped solve."""
+    g = np.diag(np.arange(1.0, 7.0)) + coupling * (np.ones((6, 6)) - np.eye(6))
+    w, v, sweeps = compiled.fast.eigh6(g)
+    assert sweeps >= 0
+    np.testing.assert_allclose(w, np.arange(6.0, 0.0, -1.0), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(v.T @ v, np.eye(6), rtol=0, atol=1e-14)
+    np.testing.assert_allclose((v * w) @ v.T, g, rtol=0, atol=1e-14)
+    jac = np.zeros((6, 7))
+    jac[:, :6] = np.diag(np.linspace(1.0, 0.5, 6))
+    jac[0, 1:4] = coupling
+    compare(Resolver("dls", lambda_max=0.01), jac, rng.normal(size=6))
 
 
 @NATIVE

@@ -8,7 +8,7 @@
  * and the *_batch loops run them row after row over a batch (Resolver._gram_batch, SerialChain._batch).
  * The eigen-decomposition (gdls_eigh6) is its own instead of LAPACK dsyev: Householder tridiagonalisation and
  * implicit-shift QL, then cyclic Jacobi (Rutishauser's rotation) on QL's result, from the original matrix, which
- * as a rule takes one sweep.  QL does the work fast; Jacobi gives the eigenvectors its accuracy on a graded J·Jᵀ,
+ * for a full-rank matrix as a rule takes one sweep.  QL does the work fast; Jacobi gives the eigenvectors its accuracy on a graded J·Jᵀ,
  * which QL (like dsyev) lacks. */
 #ifndef GDLS_CORE_H
 #define GDLS_CORE_H
@@ -45,7 +45,11 @@ static void gdls_tridiagonal6(double a[GDLS_DIM][GDLS_DIM], double d[GDLS_DIM], 
         double tail = 0.0;
         for (int i = k + 2; i < GDLS_DIM; i++) tail += a[i][k] * a[i][k];
         d[k] = a[k][k];
-        if (tail == 0.0) { /* already reduced (or below 1e-154 · max |a_ij|: nothing an eigenvalue could see) */
+        /* Already reduced, or the column's entries below ~1e-154 · max |a_ij| (a is scaled to [0.5, 1)): they
+         * are dropped, as nothing an eigenvalue could see.  Not only tail == 0: a subnormal x0² + tail has too
+         * few digits for β, and H_k would not be orthogonal (diag(1..6) + 1e-160 off the diagonal came out with
+         * eigenvalues 2e-2 off). */
+        if (tail < DBL_MIN) {
             taus[k] = 0.0;
             e[k] = x0;
             continue;
@@ -188,10 +192,10 @@ static int gdls_jacobi6(double a[GDLS_DIM][GDLS_DIM], double vt[GDLS_DIM][GDLS_D
             for (int q = p + 1; q < GDLS_DIM; q++) {
                 const double apq = a[p][q], diff = a[q][q] - a[p][p];
                 const double mag = fabs(apq);
-                /* negligible absolutely, against the gap (a rotation by less than eps would change neither the
-                 * vectors nor, by apq²/gap, the values), or against the two diagonal entries (relative accuracy) */
-                if (mag <= floor_abs || mag <= DBL_EPSILON * fabs(diff)
-                    || mag <= DBL_EPSILON * sqrt(fabs(a[p][p]) * fabs(a[q][q]))) {
+                /* negligible absolutely, or against the two diagonal entries (relative accuracy; a test against the
+                 * gap a_qq − a_pp instead would leave errors of eps²·gap, large beside the small eigenvalues of a
+                 * strongly graded matrix) */
+                if (mag <= floor_abs || mag <= DBL_EPSILON * sqrt(fabs(a[p][p]) * fabs(a[q][q]))) {
                     a[p][q] = a[q][p] = 0.0;
                     continue;
                 }
@@ -249,7 +253,9 @@ static int gdls_jacobi6(double a[GDLS_DIM][GDLS_DIM], double vt[GDLS_DIM][GDLS_D
  * q̇ of the damped methods strays from an SVD of J by up to ~3e-12, as with LAPACK's dsyev.  Cyclic Jacobi keeps
  * such vectors accurate (Demmel & Veselić 1992), but takes 5-8 sweeps from the identity.  So Jacobi starts from
  * QL's vectors Z instead, on B = Zᵀ·A·Z formed from the original a: B is diagonal to rounding, and Jacobi takes,
- * as a rule, one sweep (most pairs below its thresholds) and its test sweep.  The vectors then agree with an SVD
+ * as a rule, one sweep (most pairs below its thresholds) and its test sweep.  A rank-deficient a costs more (QL up
+ * to ~12 sweeps for one eigenvalue and Jacobi 3-6, driving the zero cluster down to floor_abs), still far below
+ * GDLS_MAX_SWEEPS.  The vectors then agree with an SVD
  * of J as well as Jacobi's alone did (q̇ within 4e-13 of the SVD's, 7e-13 with Jacobi alone), and the whole takes
  * 1.5 µs where Jacobi alone took 2.6 (a C loop over robots' J·Jᵀ).
  * max_sweeps bounds both stages (see gdls_ql6).  Returns the larger of their counts, or -1. */
