@@ -257,7 +257,7 @@ static int gdls_jacobi6(double a[GDLS_DIM][GDLS_DIM], double vt[GDLS_DIM][GDLS_D
  * to ~12 sweeps for one eigenvalue and Jacobi 3-6, driving the zero cluster down to floor_abs), still far below
  * GDLS_MAX_SWEEPS.  The vectors then agree with an SVD
  * of J as well as Jacobi's alone did (q̇ within 4e-13 of the SVD's, 7e-13 with Jacobi alone), and the whole takes
- * 1.5 µs where Jacobi alone took 2.6 (a C loop over robots' J·Jᵀ).
+ * 2.1 µs a fast.eigh6 call where Jacobi alone took 2.9 (robots' J·Jᵀ).
  * max_sweeps bounds both stages (see gdls_ql6).  Returns the larger of their counts, or -1. */
 static int gdls_eigen6(double a[GDLS_DIM][GDLS_DIM], double w[GDLS_DIM], double v[GDLS_DIM][GDLS_DIM], int max_sweeps)
 {
