@@ -178,7 +178,7 @@ def run_config(
         spy = shutil.which("py-spy") or str(Path(sys.executable).with_name("py-spy"))
         if not Path(spy).exists():
             raise SystemExit("--profile needs py-spy: .venv/bin/pip install py-spy")
-        ik_command = [spy, "record", "--format", "raw", "--rate", "500", "--output", profile, "--", *ik_command]
+        ik_command = [spy, "record", "--format", "raw", "--rate", "500", "--native", "--output", profile, "--", *ik_command]
     ik = subprocess.Popen(ik_command, env=env, stdout=log, stderr=subprocess.STDOUT)
     pids = {"relay": relay.pid, "ik_node": ik.pid, "driver": os.getpid()}
 
@@ -311,7 +311,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=1000.0)
     parser.add_argument("--repeats", type=int, default=3, help="runs per configuration; the median ratio is the figure")
-    parser.add_argument("--profile", default="", help="py-spy raw stacks of ik_node in the first configuration, to this file")
+    parser.add_argument("--profile", default="", help="py-spy raw stacks of ik_node (the first row --only names), to this file")
     parser.add_argument("--only", default="", help="comma-separated row numbers (1-based) of the table to run")
     parser.add_argument(
         "-p", "--ik-param", action="append", default=[], metavar="NAME:=VALUE", help="an extra ik_node parameter"
@@ -323,9 +323,20 @@ def main(argv: list[str] | None = None) -> int:
         return relay_main()
     if args.role == "floor":
         return floor_main()
-    if args.profile:
+    if args.profile:  # the first row --only names (row 1 by default)
+        trigger, executor, recording, state_rate, _ = CONFIGS[min(only or {1}) - 1]
+        if trigger == "floor":
+            raise SystemExit("--profile samples ik_node: choose a row that runs it")
         r = run_config(
-            "twist", "events", True, 100.0, args.seconds, args.rate, 60 + os.getpid() % 30, profile=args.profile, extra=extra
+            trigger,
+            executor,
+            recording,
+            state_rate or args.rate,
+            args.seconds,
+            args.rate,
+            60 + os.getpid() % 30,
+            profile=args.profile,
+            extra=extra,
         )
         print(f"profile of ik_node written to {args.profile} ({r['ik_node']['expected']:.0f} twists)")
         return 0
