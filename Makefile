@@ -30,9 +30,10 @@ native: venv
 demo: venv
 	$(BIN)/gdls-demo --trajectory irb2000_1
 
-# ruff, and mypy (strict on the core; pyproject.toml [tool.mypy])
+# ruff (lint and format), and mypy (strict on the core; pyproject.toml [tool.mypy])
 lint: venv
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/mypy
 
 # pytest exits 5 when it collects nothing: make treats any non-zero exit as a failure.

@@ -24,8 +24,6 @@ def config_files() -> list[tuple[str, list[str]]]:
     return sorted(groups.items())
 
 
-
-
 def native_extensions() -> list[Extension]:
     """The compiled step, built against the numpy headers of the build environment (targeting the numpy ≥ 1.22 ABI)."""
     try:

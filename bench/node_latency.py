@@ -313,9 +313,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="runs per configuration; the median ratio is the figure")
     parser.add_argument("--profile", default="", help="py-spy raw stacks of ik_node (the first row --only names), to this file")
     parser.add_argument("--only", default="", help="comma-separated row numbers (1-based) of the table to run")
-    parser.add_argument(
-        "-p", "--ik-param", action="append", default=[], metavar="NAME:=VALUE", help="an extra ik_node parameter"
-    )
+    parser.add_argument("-p", "--ik-param", action="append", default=[], metavar="NAME:=VALUE", help="an extra ik_node parameter")
     args = parser.parse_args(argv)
     extra = tuple(args.ik_param)
     only = {int(i) for i in args.only.split(",") if i}

@@ -106,7 +106,7 @@ def interleaved(contenders: dict[str, Callable[[], float | dict[str, float]]], r
     for _ in range(rounds):
         for name, repeat in contenders.items():
             figures = repeat()
-            for key, value in (figures.items() if isinstance(figures, dict) else [(name, figures)]):
+            for key, value in figures.items() if isinstance(figures, dict) else [(name, figures)]:
                 best[key] = min(best.get(key, np.inf), value)
     return best
 
@@ -158,7 +158,6 @@ def measure(name: str, args: argparse.Namespace, rng: np.random.Generator) -> di
     for fn in (step, step_fallback, one_shot, prebuilt):
         fn()
     single = interleaved(contenders, args.rounds)
-
 
     def batched() -> float:
         start = time.perf_counter()

@@ -49,6 +49,7 @@ def test_large_batch_split_over_threads_matches_small_batches(rng, monkeypatch):
     monkeypatch.setattr(batching, "_WORKERS", 2)
     calls = []
     original = batching.map_halves
+
     def counted(fn, *arrays):
         calls.append(len(arrays[0]))
         return original(fn, *arrays)

@@ -96,6 +96,7 @@ class Probe:
 
 def obeyed(probe: Probe, ros: Ros, q, twist, frame: str, expected: np.ndarray) -> None:
     probe.commands.clear()
+
     def done() -> bool:
         return len(probe.commands) > 3 and np.allclose(probe.commands[-1], expected, rtol=0, atol=1e-12)
 

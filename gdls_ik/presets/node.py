@@ -101,5 +101,3 @@ def _tuned_entry(robot: str, method: str, tuned: Path, tuned_method: str, values
     where = f"{table} {robot}.{objective}.{method}" if entry else f"{method} (no parameters), Δ of {tuned.name}"
     where += f" (--method {method}; {tuned.name} is tuned for {tuned_method})"
     return IkParameters([], overrides, method, f"{where}: {_describe(overrides)}")
-
-

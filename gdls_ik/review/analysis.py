@@ -371,7 +371,7 @@ class _Decimated:
         self._count += len(chosen)
         if self._count > self.capacity:
             every = np.concatenate(self._rows)
-            every = every[:: 2]  # rows kept so far sit at multiples of the stride: every other one stays
+            every = every[::2]  # rows kept so far sit at multiples of the stride: every other one stays
             self.stride *= 2
             self._rows, self._count = [every], len(every)
 
@@ -908,7 +908,6 @@ class _Run:
         late = sum(b.late for b in (self.twists, self.status, self.commands, self.states))
         if late:
             notes.append(f"{late} message(s) more than {MARGIN:g} s out of receive-time order in the file: not used")
-
 
     def _interface_notes(self, notes: list[str]) -> None:
         """Where q̇ came from for a position or trajectory run (whose commands are positions), or why it is missing."""

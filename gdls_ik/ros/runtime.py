@@ -237,9 +237,7 @@ def wants_help(args: Sequence[str]) -> bool:
     return "-h" in own or "--help" in own
 
 
-def main_for(
-    make_node: Callable[[], Node], args: Sequence[str] | None = None, *, help: Callable[[], str] | None = None
-) -> int:
+def main_for(make_node: Callable[[], Node], args: Sequence[str] | None = None, *, help: Callable[[], str] | None = None) -> int:
     """``main`` of a node executable: init, build, spin, then close (finishing any recording) and shut down.
 
     ``--help`` prints ``help()`` and exits 0 before anything starts (no node, no recording).

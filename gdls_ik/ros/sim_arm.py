@@ -32,9 +32,7 @@ PARAMETERS: Section = default_schema()["sim_arm"]
 
 
 class SimArmNode(Node):
-    def __init__(
-        self, *, overrides: dict[str, Any] | None = None, parameters: Section = PARAMETERS, **node_kwargs: Any
-    ) -> None:
+    def __init__(self, *, overrides: dict[str, Any] | None = None, parameters: Section = PARAMETERS, **node_kwargs: Any) -> None:
         super().__init__("sim_arm", **node_kwargs)
         values = declare(self, parameters, overrides)
         robot = robot_from_parameters(values)

@@ -33,9 +33,7 @@ PARAMETERS: Section = default_schema()["twist_player"]
 
 
 class TwistPlayerNode(Node):
-    def __init__(
-        self, *, overrides: dict[str, Any] | None = None, parameters: Section = PARAMETERS, **node_kwargs: Any
-    ) -> None:
+    def __init__(self, *, overrides: dict[str, Any] | None = None, parameters: Section = PARAMETERS, **node_kwargs: Any) -> None:
         super().__init__("twist_player", **node_kwargs)
         values = declare(self, parameters, overrides)
         if values["profile_file"]:

@@ -219,7 +219,10 @@ def run_servo(out: Path, cases: Sequence[str] = PAPER_CASES + JOGS, workers: int
 
 
 def run_sweep(
-    out: Path, cases: Sequence[str] = PAPER_CASES + JOGS, speeds: Sequence[float] = SPEEDS, workers: int | None = None,
+    out: Path,
+    cases: Sequence[str] = PAPER_CASES + JOGS,
+    speeds: Sequence[float] = SPEEDS,
+    workers: int | None = None,
     draw: bool = True,
 ) -> str:
     """The speed sweep: ``out/sweep.md``, ``sweep.json`` (and ``sweep.png``); returns the Markdown."""

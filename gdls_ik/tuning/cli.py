@@ -66,26 +66,16 @@ def _parser() -> _Parser:
     problem = p.add_argument_group("problem (eq. 10-12)")
     problem.add_argument("--robot", help="built-in robot or model path (default irb2000; table: irb2000 and amtec)")
     problem.add_argument("--method", choices=TUNABLE, help=_help("method", "method to tune (table: all)"))
-    problem.add_argument(
-        "--max-joint-velocity", type=float, metavar="DELTA", help=_help("max_joint_velocity")
-    )
-    problem.add_argument(
-        "--objective", choices=OBJECTIVES, help=_help("objective")
-    )
-    problem.add_argument(
-        "--reduce", choices=REDUCTIONS, default=d.reduce, help=_help("reduce")
-    )
+    problem.add_argument("--max-joint-velocity", type=float, metavar="DELTA", help=_help("max_joint_velocity"))
+    problem.add_argument("--objective", choices=OBJECTIVES, help=_help("objective"))
+    problem.add_argument("--reduce", choices=REDUCTIONS, default=d.reduce, help=_help("reduce"))
     problem.add_argument("--sigma-range", nargs="+", metavar="SIGMA", help="LOW HIGH, or 'auto' (default 0 0.07, the paper's)")
     problem.add_argument("--sigma-points", type=int, default=d.sigma_points, help=_help("sigma_points"))
-    problem.add_argument(
-        "--sigma-sweep", choices=SIGMA_SWEEPS, default=d.sigma_sweep, help=_help("sigma_sweep")
-    )
+    problem.add_argument("--sigma-sweep", choices=SIGMA_SWEEPS, default=d.sigma_sweep, help=_help("sigma_sweep"))
     problem.add_argument(
         "--configuration", type=float, nargs="+", metavar="Q", help="q for U and σ_i (default: the robot's near_singular)"
     )
-    problem.add_argument(
-        "--twist-set", choices=TWIST_SETS, default=d.twist_set, help=_help("twist_set")
-    )
+    problem.add_argument("--twist-set", choices=TWIST_SETS, default=d.twist_set, help=_help("twist_set"))
     problem.add_argument(
         "--twist", type=float, nargs=6, action="append", metavar="X", help="a fixed twist vx vy vz wx wy wz (repeatable)"
     )
@@ -104,9 +94,7 @@ def _parser() -> _Parser:
     ga.add_argument("--coding", choices=CODINGS, default=d.coding, help=_help("coding"))
     ga.add_argument("--population", type=int, default=d.population, help=_help("population"))
     ga.add_argument("--generations", type=int, default=d.generations, help=_help("generations"))
-    ga.add_argument(
-        "--saturate", type=int, default=d.saturate, help=_help("saturate")
-    )
+    ga.add_argument("--saturate", type=int, default=d.saturate, help=_help("saturate"))
     ga.add_argument("--tolerance", type=float, default=d.tolerance, help=_help("tolerance"))
     ga.add_argument("--elitism", type=int, default=d.elitism, help=_help("elitism"))
     ga.add_argument("--crossover-probability", type=float, default=d.crossover_probability, help=_help("crossover_probability"))
