@@ -688,8 +688,10 @@ def test_the_status_is_published_while_something_subscribes_and_recorded_always(
         return node.controller.counters.cycles if node.controller is not None else 0
 
     assert ros.spin_until(lambda: node.controller is not None)
-    feed(0.5)
-    assert ok_cycles() > 50 and published == []  # nobody listens: not one publish
+    deadline = time.monotonic() + 10.0
+    while ok_cycles() < 50 and time.monotonic() < deadline:  # counted, not timed: a busy machine runs fewer
+        feed(0.05)
+    assert ok_cycles() >= 50 and published == []  # nobody listens: not one publish
     listener = ros.node("listener")
     heard: list[Float64MultiArray] = []
     subscription = listener.create_subscription(Float64MultiArray, "ik_node/status", heard.append, 100)
