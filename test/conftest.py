@@ -2,8 +2,8 @@
 
 ``ROS_HOME`` points into a temporary folder for the whole session: a node started without
 ``recording.folder`` records under ``$ROS_HOME/gdls_ik/recordings`` (and ROS logs under ``$ROS_HOME/log``),
-never into the user's ``~/.ros``. The header names it; a session that passes removes it, one with failures
-keeps it (its ROS logs) and says so.
+never into the user's ``~/.ros``. The header names it; a session that passes removes it; any other (a failure,
+a rerun, an interrupt, a collection error) keeps it, with its ROS logs, and says where.
 """
 
 from __future__ import annotations
@@ -24,11 +24,20 @@ def pytest_report_header(config: pytest.Config) -> str:
     return f"ROS_HOME: {ROS_HOME}"
 
 
+_troubled: list[str] = []  # a test that failed or was run again: its ROS logs are kept
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    if report.outcome != "passed" and report.outcome != "skipped":  # failed, or pytest-rerunfailures' "rerun"
+        _troubled.append(report.nodeid)
+
+
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
-    if exitstatus == pytest.ExitCode.TESTS_FAILED:
-        print(f"\nROS logs and recordings of this session kept in {ROS_HOME}")
-    else:
+    clean = exitstatus in (pytest.ExitCode.OK, pytest.ExitCode.NO_TESTS_COLLECTED) and not _troubled
+    if clean:
         shutil.rmtree(ROS_HOME, ignore_errors=True)
+    else:  # failures, reruns, an interrupt (a hung ROS test), a collection or usage error
+        print(f"\nROS logs and recordings of this session kept in {ROS_HOME}")
 
 
 @pytest.fixture

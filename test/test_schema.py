@@ -5,6 +5,8 @@ descriptor (with the range), --help and the params-file check, with no other edi
 from __future__ import annotations
 
 import math
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -103,26 +105,33 @@ def test_every_executable_answers_help_without_starting(executable, tmp_path):
             assert parameter.domain.text in row, row
 
 
-def test_a_passing_test_session_leaves_no_ros_home_behind(tmp_path):
-    """conftest's session ROS_HOME (ROS logs, default recordings) is removed when the session passes: every
-    run of the suite used to leave one more gdls_ik_ros_home_* folder in /tmp."""
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pytest",
-            "-p",
-            "no:cacheprovider",
-            f"{Path(__file__).name}::test_config_ik_node_yaml_is_what_the_schema_writes",
-        ],
-        cwd=Path(__file__).parent,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+def test_a_passing_test_session_leaves_no_ros_home_behind_and_any_other_keeps_it():
+    """conftest's session ROS_HOME (ROS logs, default recordings) is removed when the session passes (every run
+    of the suite used to leave one more gdls_ik_ros_home_* folder in /tmp) and kept, with a line saying where,
+    when it does not: here a test id that does not exist (pytest's usage error)."""
+
+    def session(test_id: str) -> tuple[subprocess.CompletedProcess[str], Path]:
+        env = {k: v for k, v in os.environ.items() if k != "PYTEST_ADDOPTS"}  # no -q: the header names ROS_HOME
+        done = subprocess.run(
+            [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", f"{Path(__file__).name}::{test_id}"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env=env,
+        )
+        header = [line for line in done.stdout.splitlines() if line.startswith("ROS_HOME: ")]
+        assert header, done.stdout + done.stderr
+        home = Path(header[0].removeprefix("ROS_HOME: "))
+        assert home.name.startswith("gdls_ik_ros_home_")
+        return done, home
+
+    done, home = session("test_config_ik_node_yaml_is_what_the_schema_writes")
     assert done.returncode == 0, done.stdout + done.stderr
-    header = [line for line in done.stdout.splitlines() if line.startswith("ROS_HOME: ")]
-    assert header, done.stdout
-    home = Path(header[0].removeprefix("ROS_HOME: "))
-    assert home.name.startswith("gdls_ik_ros_home_")
     assert not home.exists()
+    done, home = session("test_that_does_not_exist")
+    try:
+        assert done.returncode == pytest.ExitCode.USAGE_ERROR, done.stdout + done.stderr
+        assert home.is_dir() and f"kept in {home}" in done.stdout
+    finally:
+        shutil.rmtree(home, ignore_errors=True)
