@@ -669,6 +669,7 @@ def test_the_status_is_published_while_something_subscribes_and_recorded_always(
     """~/status costs no publish while nobody subscribes (a write per 1 kHz cycle for no reader); a subscriber
     that comes gets it from the matched event on, one that leaves stops it; the recording has every status."""
     overrides = {"rate_hz": 200.0, "recording.folder": str(tmp_path), "recording.file": "status.mcap"}
+    overrides["diagnostics_period"] = 3600.0  # its recount would do the event's work within a second: the event alone
     node = ros.add(IkNode(overrides=overrides, **ros.kwargs()))
     published: list[bytes] = []
     publish = node._status_pub.publish
@@ -709,3 +710,89 @@ def test_the_status_is_published_while_something_subscribes_and_recorded_always(
     node.close()
     recorded = read_recording(tmp_path / "status.mcap")
     assert recorded.topics[f"{ros.namespace}/ik_node/status"].count >= cycles - 1
+
+
+def counting_status(node: IkNode) -> list[bytes]:
+    """The bytes ``node`` publishes on ~/status from now on."""
+    published: list[bytes] = []
+    publish = node._status_pub.publish
+    node._status_pub.publish = lambda data: (published.append(data), publish(data))  # type: ignore[method-assign]
+    return published
+
+
+def test_the_diagnostics_recount_turns_the_status_on_without_a_matched_event(ros, irb, monkeypatch):
+    """An RMW without matched events (rclpy raises UnsupportedEventTypeError creating the publisher: the node
+    failed to start) or an event gone missing: each diagnostics period counts the subscribers again."""
+    from rclpy.event_handler import PublisherEventCallbacks, UnsupportedEventTypeError
+
+    create = PublisherEventCallbacks.create_event_handlers
+
+    def unsupported(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if self.matched is not None:
+            raise UnsupportedEventTypeError("matched events are not supported by this RMW (simulated)")
+        return create(self, *args, **kwargs)
+
+    monkeypatch.setattr(PublisherEventCallbacks, "create_event_handlers", unsupported)
+    node = ik_node(ros, rate_hz=200.0, diagnostics_period=0.1)
+    monkeypatch.undo()
+    published = counting_status(node)
+    probe = Probe(ros)
+    probe.wait_matched(ros)
+    deadline = time.monotonic() + 10.0
+    while len(probe.status) < 5 and time.monotonic() < deadline:
+        probe.joint_state(GENERIC)
+        probe.twist([0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
+        ros.spin_for(0.02)
+    assert len(probe.status) >= 5 and published
+    node._status_read = False  # as if the event that a subscriber came had been lost
+    assert ros.spin_until(lambda: node._status_read, 5.0)
+
+
+def test_the_no_robot_model_status_goes_out_only_to_a_subscriber(ros):
+    """robot: topic and no URDF yet: the NO_ROBOT_MODEL status, like every status, only while someone listens."""
+    node = ik_node(ros, robot="topic", base_link="base_link", tip_link="tool0", rate_hz=200.0, diagnostics_period=3600.0)
+    published = counting_status(node)
+    ros.spin_for(0.3)
+    assert published == [] and node.controller is None
+    listener = ros.node("listener")
+    heard: list[Float64MultiArray] = []
+    listener.create_subscription(Float64MultiArray, "ik_node/status", heard.append, 10)
+    assert ros.spin_until(lambda: len(heard) >= 3, 10.0)
+    assert unpack_status(np.array(heard[-1].data))["code"] == StatusCode.NO_ROBOT_MODEL
+
+
+def test_the_recording_has_each_cycle_s_inputs_before_the_outputs_that_answer_them(ros, irb, tmp_path):
+    """A cycle's received messages and its outputs are recorded in one call after it published: in the file a
+    command or status never comes before an input with an earlier log time (outputs went first: ~1000 inversions
+    in 1.5 s before)."""
+    from gdls_ik.recording.reader import Scanner, run_files
+
+    node = ik_node(
+        ros, rate_hz=200.0, **{"recording.enabled": True, "recording.folder": str(tmp_path), "recording.file": "order.mcap"}
+    )
+    probe = Probe(ros)
+    probe.wait_matched(ros)
+    deadline = time.monotonic() + 30.0
+    while len(probe.commands) < 300 and time.monotonic() < deadline:
+        probe.twist([0.01, 0.0, 0.0, 0.0, 0.0, 0.0])
+        probe.joint_state(GENERIC)
+        ros.spin_for(0.003)
+    assert len(probe.commands) >= 300
+    path = node.recorder.path
+    node.close()
+    scanner = Scanner(run_files(path))
+    in_file_order = [
+        (channel, log_time)
+        for block in scanner.blocks()
+        for channel, log_time in zip(block.channel.tolist(), block.log_time.tolist(), strict=True)
+    ]
+    topics = {channel: c.topic.rsplit("/", 1)[-1] for channel, c in scanner.channels.items()}  # known once read
+    latest_output, inversions, inputs = 0, 0, 0
+    for channel, log_time in in_file_order:
+        topic = topics[channel]
+        if topic in ("joint_velocity_cmd", "status"):
+            latest_output = max(latest_output, log_time)
+        elif topic in ("twist_cmd", "joint_states"):
+            inputs += 1
+            inversions += log_time < latest_output
+    assert inputs >= 600 and inversions == 0

@@ -27,7 +27,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
-from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
+from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo, UnsupportedEventTypeError
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -98,9 +98,12 @@ class IkNode(Node):
         self.command_interface = str(values["command_interface"])
         # ~/status goes out only while something subscribes (the recording keeps every status either way):
         # a publish nobody reads still costs Fast DDS's write, ~1-2 µs of each 1 kHz cycle.
-        self._status_pub = self.create_publisher(
-            Float64MultiArray, "~/status", 10, event_callbacks=PublisherEventCallbacks(matched=self._on_status_matched)
-        )
+        try:
+            self._status_pub = self.create_publisher(
+                Float64MultiArray, "~/status", 10, event_callbacks=PublisherEventCallbacks(matched=self._on_status_matched)
+            )
+        except UnsupportedEventTypeError:  # an RMW without matched events: the diagnostics period's recount alone
+            self._status_pub = self.create_publisher(Float64MultiArray, "~/status", 10)
         self._status_read = self._status_pub.get_subscription_count() > 0
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # Outputs are serialized by hand (gdls_ik.ros.cdr: the bytes rclpy would produce, ~15x cheaper).
@@ -371,7 +374,8 @@ class IkNode(Node):
         cycle: Cycle | None = None
         command: bytes | None = None
         if self.controller is None or self._output is None:  # no model yet: nothing to command, say why
-            self._status_pub.publish(self._waiting_status)
+            if self._status_read:
+                self._status_pub.publish(self._waiting_status)
             self._window["codes"][StatusCode.NO_ROBOT_MODEL] += 1
             return
         status: bytes | None = None
@@ -475,6 +479,7 @@ class IkNode(Node):
             "rejected_twists_total": counters.rejected_twists,
             "rejected_joint_states_total": counters.rejected_joint_states,
             "internal_errors_total": counters.internal_errors,
+            "recording_dropped_total": self.recording_dropped,
             "recording": self.recorder.note if self.recorder else self.recording_note,
         }
         status = DiagnosticStatus(

@@ -335,7 +335,10 @@ class RunRecorder:
 
     def record(self, key: str, data: bytes, log_time: int | None = None) -> None:
         """Write one serialized message of topic ``key`` received (or sent) at ``log_time`` ns (default: now)."""
-        self.record_all(collections.deque(((key, data, log_time),)))
+        writer = self.writer
+        if writer is not None:
+            writer.write(self.channels[key], data, log_time)  # never raises: a failure sets writer.error
+            self._written(writer, 1)
 
     def record_all(self, pending: collections.deque[tuple[str, bytes, int | None]]) -> None:
         """Write and remove every (topic key, serialized message, log_time ns or None: now) of ``pending``, in
@@ -348,6 +351,11 @@ class RunRecorder:
         while pending:
             key, data, log_time = pending.popleft()
             write(channels[key], data, log_time)  # never raises: a failure sets writer.error, and closes it
+        self._written(writer, count)
+
+    def _written(self, writer: McapWriter, count: int) -> None:
+        """After ``count`` writes: stop on a failure, else split the file when it is due (looked at every
+        :data:`_CHECK_EVERY` messages)."""
         if writer.error:
             self._failed()
             return
