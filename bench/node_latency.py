@@ -70,12 +70,13 @@ def relay_main() -> int:
 
 def floor_main() -> int:
     """ik_node's transport without its IK: raw Twist and JointState in, each twist answered with the q̇ that
-    ik_node would publish (unit q̇ × v_x, hand-packed like ik_node's) and a status array — what ik_node would
-    cost if its cycle took no time. It stands in for ik_node in the configurations marked "floor"."""
+    ik_node would publish (unit q̇ × v_x, hand-packed like ik_node's) and, while something subscribes, a status
+    array — what ik_node would cost if its cycle took no time. It stands in for ik_node in the configurations marked "floor"."""
     import struct
 
     import rclpy
     from geometry_msgs.msg import Twist
+    from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
@@ -93,14 +94,22 @@ def floor_main() -> int:
     node = Node("ik_node")
     unit = Resolver("gdls").solve(load_robot("irb2000").jacobian(np.array(Q)), np.array([1.0, 0, 0, 0, 0, 0])).qdot
     command_pub = node.create_publisher(Float64MultiArray, "joint_velocity_cmd", 10)
-    status_pub = node.create_publisher(Float64MultiArray, "~/status", 10)
+    read = [False]
+
+    def matched(info: QoSPublisherMatchedInfo) -> None:
+        read[0] = info.current_count > 0
+
+    status_pub = node.create_publisher(
+        Float64MultiArray, "~/status", 10, event_callbacks=PublisherEventCallbacks(matched=matched)
+    )
     commands = Float64ArrayEncoder(len(unit))
     status = Float64ArrayEncoder(len(STATUS_FIELDS), STATUS_LABEL).encode([0.0] * len(STATUS_FIELDS))
     states: list[bytes] = []
 
     def on_twist(data: bytes) -> None:
         command_pub.publish(commands.encode(unit * struct.unpack_from("<d", data, 4)[0]))
-        status_pub.publish(status)
+        if read[0]:  # as ik_node: the status only while something subscribes
+            status_pub.publish(status)
 
     node.create_subscription(Twist, "twist_cmd", on_twist, 10, raw=True)
     node.create_subscription(JointState, "joint_states", states.append, 10, raw=True)
@@ -138,6 +147,7 @@ def run_config(
     profile: str = "",
     floor: bool = False,
     extra: tuple[str, ...] = (),
+    listen: bool = False,
 ) -> dict[str, dict[str, float]]:
     import rclpy
     from geometry_msgs.msg import Twist
@@ -203,6 +213,8 @@ def run_config(
 
     node.create_subscription(Float64MultiArray, "relay_out", on_relay, 100)
     node.create_subscription(Float64MultiArray, "joint_velocity_cmd", on_ik, 100)
+    if listen:  # someone reads the status: ik_node then publishes it (raw: the driver's cost stays small)
+        node.create_subscription(Float64MultiArray, "ik_node/status", lambda data: None, 100, raw=True)
     spinner = EventsExecutor(context=context)
     spinner.add_node(node)
     state = JointState(name=NAMES, position=Q)
@@ -293,15 +305,17 @@ def run_config(
 
 #: Goals of issue 14, as ratios to the relay measured in the same run.
 CPU_GOAL, P50_GOAL, MISSED_GOAL = 1.5, 1.3, 0.001
-#: trigger, executor, recording, joint-state rate (Hz; None: the twist rate), whether issue 14's goals apply.
+#: trigger, executor, recording, joint-state rate (Hz; None: the twist rate), whether issue 14's goals apply,
+#: whether the driver subscribes to ~/status (ik_node publishes it only while something does).
 CONFIGS = [
-    ("twist", "events", True, 100.0, True),
-    ("twist", "events", True, None, True),
-    ("twist", "events", False, 100.0, False),
-    ("twist", "single", True, 100.0, False),
-    ("timer", "events", True, 100.0, False),
-    ("floor", "events", False, 100.0, False),
-    ("floor", "events", False, None, False),
+    ("twist", "events", True, 100.0, True, False),
+    ("twist", "events", True, None, True, False),
+    ("twist", "events", False, 100.0, False, False),
+    ("twist", "single", True, 100.0, False, False),
+    ("timer", "events", True, 100.0, False, False),
+    ("floor", "events", False, 100.0, False, False),
+    ("floor", "events", False, None, False, False),
+    ("twist", "events", True, 100.0, False, True),
 ]
 
 
@@ -322,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.role == "floor":
         return floor_main()
     if args.profile:  # the first row --only names (row 1 by default)
-        trigger, executor, recording, state_rate, _ = CONFIGS[min(only or {1}) - 1]
+        trigger, executor, recording, state_rate, _, listen = CONFIGS[min(only or {1}) - 1]
         if trigger == "floor":
             raise SystemExit("--profile samples ik_node: choose a row that runs it")
         r = run_config(
@@ -335,6 +349,7 @@ def main(argv: list[str] | None = None) -> int:
             60 + os.getpid() % 30,
             profile=args.profile,
             extra=extra,
+            listen=listen,
         )
         print(f"profile of ik_node written to {args.profile} ({r['ik_node']['expected']:.0f} twists)")
         return 0
@@ -351,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|---|---|")
     base = 60 + os.getpid() % 30
     verdicts = []
-    for i, (trigger, executor, recording, state_rate, goals) in enumerate(CONFIGS):
+    for i, (trigger, executor, recording, state_rate, goals, listen) in enumerate(CONFIGS):
         if only and i + 1 not in only:
             continue
         state_rate = state_rate or args.rate
@@ -367,6 +382,7 @@ def main(argv: list[str] | None = None) -> int:
                 base + (i * args.repeats + k) % 30,
                 floor=floor,
                 extra=extra,
+                listen=listen,
             )
             for k in range(args.repeats)
         ]
@@ -380,6 +396,8 @@ def main(argv: list[str] | None = None) -> int:
         label = f"trigger={trigger}, {executor}, recording {'on' if recording else 'off'}, joint states {state_rate:g} Hz"
         if floor:
             label = f"floor: ik_node's messages without its IK, joint states {state_rate:g} Hz"
+        if listen:
+            label += ", a ~/status subscriber"
         spread = lambda v: f"{float(np.median(v)):.2f} ({min(v):.2f}–{max(v):.2f})"  # noqa: E731
         print(
             f"| {label} | {relay['p50']:.0f} | {relay['p99']:.0f} | {ik['p50']:.0f} | {ik['p99']:.0f} | "
@@ -395,7 +413,7 @@ def main(argv: list[str] | None = None) -> int:
     print("row shows the run of the median CPU ratio. trigger=timer samples the twist at its own tick, so its latency")
     print("includes up to one period of sampling delay (a fixed-rate controller's price). The floor rows replace")
     print("ik_node by a process with its subscriptions and publications but no IK: the part of the ratio that is")
-    print("ROS transport (two inputs, two outputs a cycle), not ik_node's Python.")
+    print("ROS transport (two inputs; the command, and the status while subscribed), not ik_node's Python.")
     print()
     print(f"Goals (issue 14): CPU ≤ {CPU_GOAL}× the relay's, p50 ≤ {P50_GOAL}× the relay's, ", end="")
     print(f"missed ≤ the relay's + {MISSED_GOAL:.1%}")
