@@ -46,3 +46,14 @@ class Chain:
     def batch(self, q: Array, pose: Array, jacobian: Array, /) -> None: ...
 
 def eigh6(g: Array, /) -> tuple[Array, Array, int]: ...
+def write_messages(
+    pending: Any,
+    channels: dict[str, int],
+    stamped: dict[int, bool],
+    counts: dict[int, int],
+    chunk: bytearray,
+    indexes: dict[int, bytearray],
+    span: list[int],
+    chunk_size: int,
+    /,
+) -> int: ...

@@ -122,3 +122,114 @@ def test_a_stream_that_fails_raises_to_the_caller(tmp_path):
     writer = ChunkedWriter(Full(), chunk_size=64)  # type: ignore[arg-type]
     with pytest.raises(OSError, match="No space left"):
         writer.start(PROFILE, "test")
+
+
+def _pending_messages(count: int, chunk_size: int) -> list[tuple[str, bytes, int | None]]:
+    """What a node's cycles hand the recorder: (key, data, log_time), with every case the C path must treat like
+    McapWriter.write (stamps valid, zero, negative, big-endian, too short to hold one) and the ones it must leave
+    to it (a message over chunk_size)."""
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    rng = random.Random(7)
+    out: list[tuple[str, bytes, int | None]] = []
+    for k in range(count):
+        log_time: int | None = 1_700_000_000_000_000_000 + k * 500_000 + rng.randint(-2_000_000, 0)
+        roll = rng.random()
+        if roll < 0.3:
+            out.append(("twist_cmd", bytes(serialize_message(twist_message([1e-4 * k, 0, 0, 0, 0, 0]))), log_time))
+        elif roll < 0.6:
+            sec = rng.choice([0, 0, -1, -(2**31), 2**31 - 1, 1_700_000_000 + k])
+            state = JointState(name=["a", "b"], position=[rng.random(), 0.5])
+            state.header.stamp = Time(sec=sec, nanosec=rng.choice([0, 1, 999_999_999]))
+            out.append(("joint_states", bytes(serialize_message(state)), log_time))
+        elif roll < 0.8:
+            out.append(("status", bytes(serialize_message(Float64MultiArray(data=[float(k)] * 19))), log_time))
+        elif roll < 0.9:  # stamped channel, odd bytes: too short for a stamp, a big-endian header, garbage
+            odd = [b"\x00\x01\x00\x00abc", b"\x00\x00\x00\x00" + bytes(rng.randrange(256) for _ in range(12)), b""]
+            out.append(("ee_pose", rng.choice(odd), log_time))
+        elif roll < 0.95:
+            pose = PoseStamped()
+            pose.header.stamp = Time(sec=100 + k, nanosec=k)
+            out.append(("ee_pose", bytes(serialize_message(pose)), log_time))
+        else:  # over chunk_size: a chunk of its own, through the Python path
+            out.append(("status", bytes(serialize_message(Float64MultiArray(data=[1.0] * (chunk_size // 8 + 1)))), log_time))
+    return out
+
+
+def _record(path, pending, *, compiled: bool, monkeypatch, chunk_size: int = 2048) -> tuple[bytes, int]:
+    """The file McapWriter.write_all makes of ``pending`` (in batches of 1–9, as cycles hand them over), and how
+    many messages the C path wrote."""
+    import collections
+
+    from gdls_ik.recording import writer as writer_module
+    from gdls_ik.ros.recorder import McapWriter
+
+    fast = writer_module.fast
+    taken = [0]
+
+    def counting(*args):
+        written = fast.write_messages(*args)
+        taken[0] += written
+        return written
+
+    with monkeypatch.context() as patch:
+        if compiled:
+            patch.setattr(writer_module, "fast", type("Fast", (), {"write_messages": staticmethod(counting)}))
+        else:
+            patch.setattr(writer_module, "fast", None)
+        writer = McapWriter(path, chunk_size=chunk_size, compression="lz4")
+        types = {
+            "twist_cmd": "geometry_msgs/msg/Twist",
+            "joint_states": "sensor_msgs/msg/JointState",
+            "status": "std_msgs/msg/Float64MultiArray",
+            "ee_pose": "geometry_msgs/msg/PoseStamped",
+        }
+        channels = {key: writer.add_channel(f"/{key}", name, count=5 * k) for k, (key, name) in enumerate(types.items())}
+        rng = random.Random(3)
+        queue: collections.deque[tuple[str, bytes, int | None]] = collections.deque()
+        items = list(pending)
+        while items:
+            for _ in range(rng.randint(1, 9)):
+                if items:
+                    queue.append(items.pop(0))
+            writer.write_all(queue, channels)
+            assert not queue
+        writer.close()
+        assert writer.error is None
+    return path.read_bytes(), taken[0]
+
+
+@pytest.mark.skipif(__import__("gdls_ik.compiled").compiled.fast is None, reason="the C extension is not built")
+def test_the_compiled_batch_write_makes_the_same_file_as_the_python_one(tmp_path, monkeypatch):
+    pending = _pending_messages(3000, 2048)
+    python, _ = _record(tmp_path / "python.mcap", pending, compiled=False, monkeypatch=monkeypatch)
+    compiled, taken = _record(tmp_path / "compiled.mcap", pending, compiled=True, monkeypatch=monkeypatch)
+    oversized = sum(1 for _, data, _ in pending if len(data) > 2048)
+    assert oversized > 10 and taken == len(pending) - oversized  # all but those went through C
+    assert compiled == python
+    from mcap.reader import make_reader
+
+    read = [(m.log_time, m.data) for _, _, m in make_reader(io.BytesIO(compiled)).iter_messages(log_time_order=False)]
+    assert read == [(t, d) for _, d, t in pending]
+
+
+@pytest.mark.skipif(__import__("gdls_ik.compiled").compiled.fast is None, reason="the C extension is not built")
+def test_the_compiled_batch_write_leaves_what_it_does_not_take_to_python(tmp_path, monkeypatch):
+    """A log_time None (now) is not the C path's: McapWriter.write writes it, at the time of the call, in its
+    place in the order; the C path goes on after it."""
+    from gdls_ik.compiled import fast
+
+    assert fast is not None
+    pending = [("status", b"\x00\x01\x00\x00" + bytes(8), t) for t in (10, None, 30)]
+    before = __import__("time").time_ns()
+    data, taken = _record(tmp_path / "a.mcap", pending, compiled=True, monkeypatch=monkeypatch)
+    assert taken == 2
+    from mcap.reader import make_reader
+
+    times = [m.log_time for _, _, m in make_reader(io.BytesIO(data)).iter_messages(log_time_order=False)]
+    assert times[0] == 10 and times[1] >= before and times[2] == 30
+    with pytest.raises(TypeError):  # arguments of the wrong kind: an error, nothing written
+        fast.write_messages([], {}, {}, {}, b"", {}, [0, 0], 10)

@@ -15,7 +15,7 @@
  *   Chain.batch(q (N, n), pose (N, 4, 4), jacobian (N, 6, n)) -> None
  * write into the arrays they are given (float64, C-contiguous, aligned, the outputs writable and apart from the
  * inputs), with the GIL released: two threads on the two halves of a batch really run in parallel.
- * The numeric core is gdls_core.h. */
+ * The numeric core is gdls_core.h; write_messages, the recorder's per-message path, is mcap_messages.h. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <structmember.h>
@@ -23,6 +23,7 @@
 #include <numpy/arrayobject.h>
 
 #include "gdls_core.h"
+#include "mcap_messages.h"
 
 /* ------------------------------------------------------------------ arrays in and out */
 
@@ -445,6 +446,9 @@ static PyObject *py_eigh6(PyObject *module, PyObject *g_obj)
 static PyMethodDef module_methods[] = {
     {"eigh6", py_eigh6, METH_O,
      "eigh6(g) -> (w descending, V, sweeps): Householder + QL, then Jacobi, on a symmetric 6x6 (-1: no convergence)"},
+    {"write_messages", (PyCFunction)(void (*)(void))py_write_messages, METH_FASTCALL,
+     "write_messages(pending, channels, stamped, counts, chunk, indexes, span, chunk_size) -> written: McapWriter.write "
+     "for the deque's messages, into the chunk in progress (native/mcap_messages.h)"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -5,9 +5,11 @@ placement: Schema and Channel records go into the data section before the chunks
 puts them, rather than into the first chunk — so a damaged chunk never takes a channel's definition with it.
 
 - Messages are packed straight into the chunk in progress (``opcode 0x05, length, channel u16, sequence u32,
-  log_time u64, publish_time u64, data``) and indexed per channel as ``(log_time, offset)`` pairs in an
-  ``array('Q')``; the per-message Python is a ``struct`` call, two appends and a few comparisons (1.2 µs,
-  against 3.2 µs through ``mcap.writer.Writer.add_message``, which builds a record object per message).
+  log_time u64, publish_time u64, data``) and indexed per channel as ``(log_time, offset)`` pairs, two
+  little-endian u64 each, in a ``bytearray``; the per-message Python is two ``struct`` calls, two appends and a
+  few comparisons (1.2 µs, against 3.2 µs through ``mcap.writer.Writer.add_message``, which builds a record
+  object per message). :meth:`ChunkedWriter.add_batch` packs a batch in one C call instead
+  (``gdls_ik._fast.write_messages``, ~0.2 µs a message), the same bytes into the same chunk state.
 - A chunk closes at ``chunk_size`` uncompressed bytes or on :meth:`ChunkedWriter.flush`: the Chunk record
   (zstd, lz4 or none, CRC-32 of the uncompressed records), then its MessageIndex records; its ChunkIndex is
   kept serialized (~100 bytes) for the summary. A message larger than ``chunk_size`` gets a chunk of its own,
@@ -22,9 +24,9 @@ record classes, so the layout of the rare records is the library's.
 
 from __future__ import annotations
 
+import collections
 import struct
 import zlib
-from array import array
 from typing import BinaryIO
 
 from mcap.data_stream import RecordBuilder
@@ -42,16 +44,17 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from gdls_ik.compiled import fast
 from gdls_ik.recording.format import COMPRESSIONS, MAGIC
 
 _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log_time, publish_time
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8
 _CHUNK_HEAD = struct.Struct("<BQQQQI")  # opcode, record length, start, end, uncompressed size, CRC
 _INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, byte length of the (time, offset) pairs
+_PAIR = struct.Struct("<QQ")  # a message index entry: log_time, offset of the record in the chunk
 _U32 = struct.Struct("<I")
 _U64 = struct.Struct("<Q")
 _UINT64_END = 1 << 64
-assert array("Q").itemsize == 8
 
 
 def _compress(kind: str, data: bytes) -> bytes:
@@ -84,9 +87,8 @@ class ChunkedWriter:
         self._schemas: list[Schema] = []
         self._channels: list[Channel] = []
         self._chunk = bytearray()
-        self._chunk_start = _UINT64_END  # message times of the chunk in progress
-        self._chunk_end = 0
-        self._indexes: dict[int, array[int]] = {}  # channel → [log_time, offset, log_time, offset, …] in the chunk
+        self._span = [_UINT64_END, 0]  # first and last message time of the chunk in progress
+        self._indexes: dict[int, bytearray] = {}  # channel → its (log_time, offset) pairs in the chunk, packed
         self._chunk_indexes = bytearray()  # serialized ChunkIndex records, for the summary
         self._metadata_indexes: list[MetadataIndex] = []
         self.chunk_count = 0
@@ -136,25 +138,42 @@ class ChunkedWriter:
         oversized = len(data) > self.chunk_size
         if oversized:  # the chunk in progress first, so the file keeps the messages' order
             self._close_chunk()
-        chunk = self._chunk
+        chunk, span = self._chunk, self._span
         index = self._indexes.get(channel)
         if index is None:
-            index = self._indexes[channel] = array("Q")
-        index.append(log_time)
-        index.append(len(chunk))
+            index = self._indexes[channel] = bytearray()
+        index += _PAIR.pack(log_time, len(chunk))
         chunk += _MESSAGE.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel, sequence, log_time, publish_time)
         chunk += data
-        if log_time < self._chunk_start:
-            self._chunk_start = log_time
-        if log_time > self._chunk_end:
-            self._chunk_end = log_time
-        self.channel_counts[channel] += 1
+        if log_time < span[0]:
+            span[0] = log_time
+        if log_time > span[1]:
+            span[1] = log_time
         if oversized:
             # A message bigger than a chunk (a rogue 2 MB JointState) is stored uncompressed in a chunk of its
             # own: zstd would spend ~15 ms of the node's thread on it, the copy and CRC ~2 ms.
             self._close_chunk(compression="")
         elif len(chunk) >= self.chunk_size:
             self._close_chunk()
+
+    def add_batch(
+        self,
+        pending: collections.deque[tuple[str, bytes, int | None]],
+        channels: dict[str, int],
+        stamped: dict[int, bool],
+        counts: dict[int, int],
+    ) -> int:
+        """McapWriter.write for the messages at the left of ``pending`` (key, data, log_time), in C: each one's
+        publish time (its header stamp on a ``stamped`` channel), its sequence (``counts`` + 1) and its record,
+        popped once written; the chunk is closed when full. Returns how many were written: 0 when the compiled
+        path is absent or the first message is not one it takes (None log_time, a message over ``chunk_size``):
+        that one is the caller's, through :meth:`add_message`."""
+        if fast is None:
+            return 0
+        written = fast.write_messages(pending, channels, stamped, counts, self._chunk, self._indexes, self._span, self.chunk_size)
+        if len(self._chunk) >= self.chunk_size:
+            self._close_chunk()
+        return written
 
     def flush(self) -> None:
         """Close the chunk in progress (if it holds a message) and flush the stream (no fsync)."""
@@ -165,7 +184,7 @@ class ChunkedWriter:
         records = bytes(self._chunk)
         if not records:
             return
-        start, end = self._chunk_start, self._chunk_end
+        start, end = self._span
         compression = self.compression if compression is None else compression
         compressed = _compress(compression, records)
         kind = compression.encode()
@@ -185,9 +204,9 @@ class ChunkedWriter:
         indexes = bytearray()
         for channel, pairs in self._indexes.items():
             index_offsets[channel] = self.written + len(indexes)
-            body = pairs.tobytes() if _LITTLE else _little(pairs)
-            indexes += _INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + len(body), channel, len(body))
-            indexes += body
+            indexes += _INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + len(pairs), channel, len(pairs))
+            indexes += pairs
+            self.channel_counts[channel] += len(pairs) // _PAIR.size
         self._write(indexes)
         builder = RecordBuilder()
         ChunkIndex(
@@ -203,12 +222,12 @@ class ChunkedWriter:
         ).write(builder)
         self._chunk_indexes += builder.end()  # type: ignore[no-untyped-call]
         self.chunk_count += 1
-        self.message_count += sum(len(pairs) for pairs in self._indexes.values()) // 2
+        self.message_count += sum(len(pairs) for pairs in self._indexes.values()) // _PAIR.size
         self.message_start = min(self.message_start, start)
         self.message_end = max(self.message_end, end)
         self._chunk = bytearray()
         self._indexes = {}
-        self._chunk_start, self._chunk_end = _UINT64_END, 0
+        self._span = [_UINT64_END, 0]
 
     # -- the summary --------------------------------------------------------------------------------------
     def finish(self) -> None:
@@ -257,12 +276,3 @@ class ChunkedWriter:
         self._record(Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc))
         self._write(MAGIC)
         self._stream.flush()
-
-
-_LITTLE = struct.pack("=H", 1) == struct.pack("<H", 1)
-
-
-def _little(pairs: array[int]) -> bytes:
-    swapped = array("Q", pairs)
-    swapped.byteswap()
-    return swapped.tobytes()

@@ -7,7 +7,8 @@ stop-on-error — the node only hands it bytes. :class:`McapWriter` is the file 
 Messages go into 64 KiB chunks (zstd) and ``flush`` (every ``flush_period``) closes the chunk in progress and
 hands it to the OS, so a SIGKILL loses at most one flush period; ``close`` writes the summary and footer.
 Data arrive already serialized (raw subscriptions, or the bytes the node publishes) and the file is written by
-:class:`gdls_ik.recording.writer.ChunkedWriter`, so recording costs ~1–2 µs a message and no (de)serialization.
+:class:`gdls_ik.recording.writer.ChunkedWriter`, so recording costs no (de)serialization, and a cycle's messages
+go into the chunk in one C call (:meth:`McapWriter.write_all`, ~0.2 µs a message; ~1.5 µs through Python).
 
 A run never overwrites a file and never grows without bound: the first file is created exclusively (a name
 in use — an earlier run, another node with the same ``recording.file``, two nodes starting in the same
@@ -150,6 +151,26 @@ class McapWriter:
             self._writer.add_message(channel, log_time, data, publish_time, count & 0xFFFF_FFFF)  # MCAP's u32
         except Exception as error:  # noqa: BLE001 - a half-written record: nothing more may go into the file
             self._fail(error)
+
+    def write_all(self, pending: collections.deque[tuple[str, bytes, int | None]], channels: dict[str, int]) -> None:
+        """:meth:`write` each (topic key, data, log_time) of ``pending``, in order, removing them; ``channels``
+        maps a key to its channel. The compiled path writes the run of messages it takes in one call (~0.2 µs a
+        message, against ~1.5 µs through write); the others go through write, whose result is the same."""
+        if self.closed:
+            pending.clear()
+            return
+        stamped, counts, add_batch = self._stamped, self.counts, self._writer.add_batch
+        while pending:
+            try:
+                written = add_batch(pending, channels, stamped, counts)
+            except Exception as error:  # noqa: BLE001 - see write (a full disk when the chunk closes)
+                self._fail(error)
+                written = 0
+            if not written:
+                key, data, log_time = pending.popleft()
+                self.write(channels[key], data, log_time)
+            if self.error is not None:  # failed: nothing more goes into the file
+                pending.clear()
 
     def flush(self) -> None:
         """Close the current chunk and hand everything to the OS (not fsync: a SIGKILL keeps the page cache)."""
@@ -347,10 +368,8 @@ class RunRecorder:
         if writer is None:
             pending.clear()
             return
-        channels, write, count = self.channels, writer.write, len(pending)
-        while pending:
-            key, data, log_time = pending.popleft()
-            write(channels[key], data, log_time)  # never raises: a failure sets writer.error, and closes it
+        count = len(pending)
+        writer.write_all(pending, self.channels)  # never raises: a failure sets writer.error, and closes it
         self._written(writer, count)
 
     def _written(self, writer: McapWriter, count: int) -> None:
