@@ -36,8 +36,10 @@ def native_extensions() -> list[Extension]:
         Extension(
             "gdls_ik._fast",
             [f"{native}/_fast.c"],
-            depends=[f"{native}/gdls_core.h", f"{native}/mcap_messages.h"],
+            depends=[f"{native}/gdls_core.h", f"{native}/mcap_messages.h", f"{native}/cycle_limits.h"],
             include_dirs=[numpy.get_include()],
+            # no fused multiply-add: native/cycle_limits.h reproduces math.hypot bit for bit (GCC and clang)
+            extra_compile_args=["-ffp-contract=off"],
             define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION"), ("NPY_TARGET_VERSION", "NPY_1_22_API_VERSION")],
             optional=True,  # a failed compile is a warning, not a failed install
         )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -282,6 +283,7 @@ def test_random_garbage_never_gives_a_non_finite_output(irb, rng):
 def test_many_twists_on_one_joint_state_give_the_resolver_solution(irb, rng, method):
     """Twists faster than joint states: the controller reuses q̇ = M·Ẋ (linear methods); still the resolver's answer."""
     controller = make(irb, method=method, max_joint_acceleration=math.inf, max_joint_velocity=math.inf)
+    controller._compiled_cycle = None  # the Python cycle's M·Ẋ (the compiled cycle solves every twist afresh)
     controller.set_joint_state(list(irb.joint_names), list(GENERIC), 0.0)
     resolver = controller.resolver
     for k in range(20):  # past OperatorCache.build_after (12 compiled, 3 numpy): M·Ẋ answers the last ones
@@ -460,3 +462,75 @@ def test_a_newer_model_of_the_same_joints_carries_the_loop_on(irb):
     with pytest.raises(InvalidInputError, match="differ"):
         controller.use_robot(renamed)
     assert controller.robot is longer
+
+
+# -- the compiled cycle -----------------------------------------------------------------------------------
+def _random_run(robot, config: IkConfig, seed: int, cycles: int = 400) -> tuple[list, list]:
+    """Two controllers on one random input sequence, one on the compiled cycle (Solver.cycle) where it applies
+    and one on the Python cycle alone: their cycles, and how many the compiled one served."""
+    compiled, python = IkController(robot, config), IkController(robot, config)
+    python._compiled_cycle = None
+    python._solver.build_after = 10**9  # full solves, as the compiled cycle (M·Ẋ is within 1e-12 of them)
+    assert compiled._compiled_cycle is not None
+    served = [0]
+    inner = compiled._compiled_cycle
+
+    def counting(*args):
+        result = inner(*args)
+        served[0] += result is not None
+        return result
+
+    compiled._compiled_cycle = counting
+    rng = np.random.default_rng(seed)
+    names = list(robot.joint_names)
+    lower, upper = np.maximum(robot.lower, -3.0), np.minimum(robot.upper, 3.0)
+    q = (lower + upper) / 2
+    now, out = 0.0, ([], [])
+    for _ in range(cycles):
+        now += rng.choice([0.001, 0.001, 0.0004, 0.003, 0.02]) * (30 if rng.random() < 0.01 else 1)  # stale now and then
+        if rng.random() < 0.4:  # a new state every few cycles
+            q = np.clip(q + rng.normal(scale=0.05, size=len(q)), lower, upper)
+            state = list(q)
+            if rng.random() < 0.03:
+                state[rng.integers(len(state))] = math.nan  # rejected: the loop goes on with the previous one
+            if rng.random() < 0.05:  # towards the singularity of the wrist, or into a position margin
+                state = list(robot.home) if rng.random() < 0.5 else list(np.where(rng.random(len(q)) < 0.3, upper - 1e-3, q))
+            for controller in (compiled, python):
+                with contextlib.suppress(InvalidInputError):
+                    controller.set_joint_state(names, state, now)
+        twist = rng.normal(scale=rng.choice([0.01, 0.1, 0.5]), size=6)
+        frame = "tool0" if rng.random() < 0.05 else ""
+        if rng.random() < 0.02:
+            twist[0] = 1e3  # rejected: too fast
+        for controller, cycles_out in zip((compiled, python), out, strict=True):
+            with contextlib.suppress(InvalidInputError):
+                controller.set_twist(list(twist), frame, now)
+            cycles_out.append(controller.step(now))
+    return [*out, served[0]]
+
+
+@pytest.mark.parametrize("method", ["gdls", "dls", "cdls", "mdls", "pinv", "nakamura"])
+@pytest.mark.parametrize(
+    "limits",
+    [
+        {},  # the defaults: Δ, a_max and the margin all finite
+        {"max_joint_acceleration": math.inf, "max_joint_velocity": math.inf, "joint_limit_margin": 0.0},
+        {"max_joint_velocity": 0.05, "max_joint_acceleration": 2.0},  # Δ and the ramp act nearly every cycle
+    ],
+)
+def test_the_compiled_cycle_gives_the_python_cycles_bits(robot, method, limits):
+    """Same command, code and status, to the last bit, cycle by cycle, over a run with stale inputs, rejected
+    twists and states, tool-frame twists, position margins and a singular wrist (those cycles take the Python
+    cycle in both); and the compiled cycle served most of them."""
+    config = IkConfig(method=method, **limits)
+    compiled, python, served = _random_run(robot, config, seed=zlib.crc32(f"{robot.name} {method} {limits}".encode()))
+    for k, (a, b) in enumerate(zip(compiled, python, strict=True)):
+        assert a.code == b.code, k
+        np.testing.assert_array_equal(a.qdot, b.qdot, err_msg=f"cycle {k}")
+        assert a.status == b.status, k
+        assert a.solved == b.solved, k
+    codes = {c.code for c in python}
+    assert StatusCode.STALE_COMMAND in codes or StatusCode.INVALID_INPUT in codes
+    assert served > len(compiled) // 3
+    if limits.get("max_joint_velocity") == 0.05:
+        assert StatusCode.VELOCITY_LIMITED in codes

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from gdls_ik.control.command import TwistCommand, TwistValidator, tool_to_base
 from gdls_ik.control.config import IkConfig
 from gdls_ik.control.joint_state import JointStateMatcher
-from gdls_ik.control.limits import CycleState, limit_stages
+from gdls_ik.control.limits import AccelerationLimit, CycleState, SpeedLimit, limit_stages
 from gdls_ik.control.secondary import secondary_task
 from gdls_ik.control.status import StatusCode, damping_threshold, pack_status
 from gdls_ik.exceptions import InvalidInputError
@@ -51,6 +51,7 @@ from gdls_ik.resolvers import TWIST_DIM, Resolver
 from gdls_ik.resolvers.operator import OperatorCache
 
 Array = NDArray[np.float64]
+_CODES = tuple(StatusCode)  # code value → StatusCode, cheaper than the enum's call
 
 
 @dataclass(slots=True)
@@ -127,6 +128,10 @@ class IkController:
         self._period = 1.0 / config.rate_hz
         self._damped_above = damping_threshold(resolver.method.level(config.as_dict()))
         self.resolver = resolver
+        speed = next(stage for stage in stages if isinstance(stage, SpeedLimit))
+        ramp = next(stage for stage in stages if isinstance(stage, AccelerationLimit))
+        limits = [speed.max_joint_velocity, ramp.max_acceleration, self._damped_above, *speed.inverse_velocity]
+        self._limits = np.array(limits, dtype=float)
 
     def use_robot(self, robot: Robot) -> None:
         """A newer model of the same joints (a robot_description republished): its kinematics, limits and links
@@ -156,6 +161,13 @@ class IkController:
         self._solver = OperatorCache(resolver)
         self._kinematics_of = None  # the next solve starts the cache on the current state
         self._solved_at = -math.inf  # and a stateful method afresh
+        # The compiled cycle (gdls_ik._fast.Solver.cycle: the solve, then the speed and acceleration limits, in
+        # one call, the same bits as this Python cycle, its reference) for a compiled stateless method — not a
+        # subclass with a solve of its own — without a secondary task; _step takes it when no position margin or
+        # twist frame is involved.
+        plain = type(resolver).solve is Resolver.solve and type(resolver).step is Resolver.step
+        solver = resolver.compiled_solver if plain and not resolver.method.stateful else None
+        self._compiled_cycle = solver.cycle if solver is not None and self.secondary is None else None
 
     # -- inputs -------------------------------------------------------------------------------------------
     def set_twist(self, values: Sequence[float], frame_id: str, now: float) -> None:
@@ -229,6 +241,11 @@ class IkController:
             code = StatusCode.STALE_COMMAND
         if q is None or now - self._q_time > config.joint_state_timeout:
             code = max(code, StatusCode.NO_JOINT_STATE)
+        twist = self._twist
+        if code == StatusCode.OK and self._compiled_cycle is not None and twist is not None and q is not None:
+            compiled = None if twist.frame is not None or self.margin.active else self._compiled_step(q, twist.twist, dt, now)
+            if compiled is not None:
+                return compiled
         state = CycleState(self._zeros, code, self._previous, dt, q, sigma=self._sigma, damping=self._damping)
         if code == StatusCode.OK and q is not None and self._twist is not None:
             self._solve(state, q, self._twist, now)
@@ -260,13 +277,36 @@ class IkController:
         timeout = self.config.command_timeout
         return max(timeout, self.config.twist_hold) if self._twist_after_pause else timeout
 
+    def _compiled_step(self, q: Array, xdot: Array, dt: float, now: float) -> tuple[Cycle, Array, Array] | None:
+        """The cycle as :meth:`_step` computes it with no margin, frame or secondary task, in one C call; None
+        when the compiled cycle hands it back (the Python cycle then decides: no convergence, a non-finite value)."""
+        if q is not self._kinematics_of:
+            self._kinematics_at(q)
+        assert self._compiled_cycle is not None
+        result = self._compiled_cycle(self._kinematics[1], xdot, self._previous, self._limits, dt)
+        if result is None:
+            return None
+        qdot, sigma, damping, status, code = result
+        self._solved_at = now
+        self._method_scale = 1.0
+        self._damped = max(damping.tolist()) > self._damped_above
+        if self._q_rejected:
+            code = StatusCode.INVALID_INPUT
+            status[0] = float(code)
+        self._previous = qdot
+        return Cycle(qdot, _CODES[code], status, True), sigma, damping
+
+    def _kinematics_at(self, q: Array) -> None:
+        """FK and J at ``q``, kept until the next joint state (twists often come faster than joint states)."""
+        self._kinematics = self.robot.forward_and_jacobian(q)
+        self._kinematics_of = q
+        self._solver.reset(self._kinematics[1])
+        if self._rotations:
+            self._rotations = {}
+
     def _solve(self, state: CycleState, q: Array, twist: TwistCommand, now: float) -> None:
-        if q is not self._kinematics_of:  # twists often come faster than joint states: FK once per state
-            self._kinematics = self.robot.forward_and_jacobian(q)
-            self._kinematics_of = q
-            self._solver.reset(self._kinematics[1])
-            if self._rotations:
-                self._rotations = {}
+        if q is not self._kinematics_of:
+            self._kinematics_at(q)
         pose, jac = self._kinematics
         xdot = twist.twist if twist.frame is None else tool_to_base(twist.twist, self._rotation(twist.frame, q, pose))
         elapsed, self._solved_at = now - self._solved_at, now  # inf at the first solve: a stateful method starts afresh

@@ -24,6 +24,7 @@
 
 #include "gdls_core.h"
 #include "mcap_messages.h"
+#include "cycle_limits.h"
 
 /* ------------------------------------------------------------------ arrays in and out */
 
@@ -146,6 +147,52 @@ static PyObject *Solver_vectorcall(PyObject *callable, PyObject *const *args, si
     return result;
 }
 
+/* cycle(jacobian, xdot, previous, limits, dt) -> (qdot, sigma, damping, status, code), or None: the solve and then
+ * the limit stages of cycle_limits.h, for IkController._step.  None for anything the Python cycle must decide: an
+ * input the solve would not take (as __call__), previous or limits not float64 (n,) / (3 + n,), no convergence,
+ * or a non-finite result.  status is a list of 19 floats (control/status.py's STATUS_FIELDS). */
+static PyObject *Solver_cycle(SolverObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "cycle(jacobian, xdot, previous, limits, dt) takes 5 arguments");
+        return NULL;
+    }
+    double jac[GDLS_DIM * GDLS_MAX_JOINTS], x[GDLS_DIM], previous[GDLS_MAX_JOINTS], limits[3 + GDLS_MAX_JOINTS];
+    npy_intp n = 0;
+    const double dt = PyFloat_AsDouble(args[4]);
+    if (dt == -1.0 && PyErr_Occurred()) return NULL;
+    if (!read_array(args[0], 2, GDLS_DIM, GDLS_MAX_JOINTS, jac, &n) || !read_array(args[1], 1, GDLS_DIM, 0, x, NULL)
+        || !read_array(args[2], 1, n, 0, previous, NULL) || !read_array(args[3], 1, 3 + n, 0, limits, NULL))
+        Py_RETURN_NONE;
+    double size = 0.0; /* as __call__ */
+    for (npy_intp i = 0; i < GDLS_DIM * n; i++) size += jac[i] * jac[i];
+    for (int i = 0; i < GDLS_DIM; i++) size += x[i] * x[i];
+    if (!(size <= GDLS_MAX_INPUT_SQUARED)) Py_RETURN_NONE;
+    double qd[GDLS_MAX_JOINTS], sg[GDLS_DIM], lm[GDLS_DIM], er[GDLS_DIM], status[GDLS_STATUS_SIZE];
+    if (gdls_solve(&self->p, jac, n, x, qd, sg, lm, er) < 0) Py_RETURN_NONE;
+    const int code = gdls_cycle_limits(limits, n, qd, previous, dt, sg, lm, er, status);
+    if (code < 0) Py_RETURN_NONE;
+    double *qdot, *sigma, *lam;
+    PyObject *a = new_array(n, 0, &qdot), *b = a ? new_array(GDLS_DIM, 0, &sigma) : NULL;
+    PyObject *c = b ? new_array(GDLS_DIM, 0, &lam) : NULL, *list = c ? PyList_New(GDLS_STATUS_SIZE) : NULL;
+    if (!list) goto fail;
+    memcpy(qdot, qd, (size_t)n * sizeof(double));
+    memcpy(sigma, sg, sizeof sg);
+    memcpy(lam, lm, sizeof lm);
+    for (int i = 0; i < GDLS_STATUS_SIZE; i++) {
+        PyObject *v = PyFloat_FromDouble(status[i]);
+        if (!v) goto fail;
+        PyList_SET_ITEM(list, i, v);
+    }
+    return Py_BuildValue("(NNNNi)", a, b, c, list, code);
+fail:
+    Py_XDECREF(a);
+    Py_XDECREF(b);
+    Py_XDECREF(c);
+    Py_XDECREF(list);
+    return NULL;
+}
+
 /* batch(jacobian, xdot, qdot, sigma, damping, cartesian_error) -> [failed rows]: the module docstring. */
 static PyObject *Solver_batch(SolverObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
@@ -238,6 +285,9 @@ static PyObject *Solver_reduce(SolverObject *self, PyObject *unused)
 }
 
 static PyMethodDef Solver_methods[] = {
+    {"cycle", (PyCFunction)(void (*)(void))Solver_cycle, METH_FASTCALL,
+     "cycle(jacobian, xdot, previous, limits, dt) -> (qdot, sigma, damping, status, code), or None: the solve and the "
+     "speed and acceleration limits of a cycle (native/cycle_limits.h)"},
     {"batch", (PyCFunction)(void (*)(void))Solver_batch, METH_FASTCALL,
      "batch(jacobian (N, 6, n), xdot (N, 6), qdot (N, n), sigma, damping, cartesian_error (N, 6)) -> [failed rows]:\n"
      "the solve of every row into the given arrays, GIL released; a row without eigen-solver convergence is NaN and "

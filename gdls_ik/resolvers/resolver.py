@@ -237,6 +237,12 @@ class Resolver:
         """True when one configuration solves on the compiled path (gdls_ik.compiled), not numpy."""
         return self._fast is not None
 
+    @property
+    def compiled_solver(self) -> Any:
+        """The compiled solver of one configuration (``gdls_ik._fast.Solver``: its ``cycle`` is a control cycle's
+        solve and limits, :class:`gdls_ik.control.controller.IkController`), or None when :attr:`compiled` is False."""
+        return self._fast
+
     def parameters(self) -> dict[str, Any]:
         """The parameters this method reads, by name."""
         return {k: getattr(self, k) for k in self.method.parameters}

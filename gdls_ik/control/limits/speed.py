@@ -28,6 +28,11 @@ class SpeedLimit:
         # 0 where unlimited; a list: on six floats, Python arithmetic costs half the numpy calls it replaces
         self._inverse_velocity = (1.0 / self.velocity).tolist()
 
+    @property
+    def inverse_velocity(self) -> list[float]:
+        """1/v_i per joint, 0 where unlimited (what :meth:`scale` multiplies |q̇_i| by)."""
+        return list(self._inverse_velocity)
+
     def scale(self, qdot: Array) -> float:
         """Largest s ≤ 1 with |s·q̇_i| ≤ v_i for every joint and ‖s·q̇‖ ≤ Δ."""
         values = qdot.tolist()
