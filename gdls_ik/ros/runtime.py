@@ -183,6 +183,10 @@ class Clocked(Protocol):
     def on_deadline(self, now: float) -> None: ...
 
 
+#: Seconds between two looks of the spin loop at rclpy's ok() (a shut-down context ends the loop this late at most).
+OK_PERIOD = 0.05
+
+
 def spin(node: Node, executor_kind: str, stop: StopFlag) -> None:
     """Spin until a signal sets ``stop``, the context shuts down, or the node asks to exit.
 
@@ -204,14 +208,19 @@ def spin(node: Node, executor_kind: str, stop: StopFlag) -> None:
     holder = TimeoutObject(0.1) if isinstance(executor, SingleThreadedExecutor) else None
     if clock is not None:
         clock.own_the_clock()
+    asked = -math.inf  # when rclpy's ok() was last asked: 0.8 µs a call, twice a 1 kHz cycle; every OK_PERIOD s
     try:
-        while stop.raised is None and ok(context=node.context) and not getattr(node, "exit_requested", False):
+        while stop.raised is None and not getattr(node, "exit_requested", False):
+            now = time.monotonic()
+            if now - asked >= OK_PERIOD:
+                if not ok(context=node.context):
+                    break
+                asked = now
             if clock is None:
                 executor.spin_once(timeout_sec=0.1)
                 continue
             # Each spin_once handles one event, so the deadline is looked at after every message, whatever
             # their rate; a deadline that did not move (a failed cycle) leaves timeout 0: messages still flow.
-            now = time.monotonic()
             if now >= clock.cycle_deadline():
                 clock.on_deadline(now)
             timeout = min(0.1, max(0.0, clock.cycle_deadline() - time.monotonic()))
