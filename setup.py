@@ -36,7 +36,7 @@ def native_extensions() -> list[Extension]:
         Extension(
             "gdls_ik._fast",
             [f"{native}/_fast.c"],
-            depends=[f"{native}/gdls_core.h"],
+            depends=[f"{native}/gdls_core.h", f"{native}/cdr_inputs.h"],
             include_dirs=[numpy.get_include()],
             define_macros=[("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION"), ("NPY_TARGET_VERSION", "NPY_1_22_API_VERSION")],
             optional=True,  # a failed compile is a warning, not a failed install

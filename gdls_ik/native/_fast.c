@@ -105,6 +105,8 @@ static PyObject *new_array(npy_intp d0, npy_intp d1, double **data)
     return a;
 }
 
+#include "cdr_inputs.h" /* twist_array, joint_positions: ik_node's inputs from their CDR bytes */
+
 /* ------------------------------------------------------------------ Solver */
 
 typedef struct {
@@ -445,6 +447,7 @@ static PyObject *py_eigh6(PyObject *module, PyObject *g_obj)
 static PyMethodDef module_methods[] = {
     {"eigh6", py_eigh6, METH_O,
      "eigh6(g) -> (w descending, V, sweeps): Householder + QL, then Jacobi, on a symmetric 6x6 (-1: no convergence)"},
+    GDLS_CDR_INPUT_METHODS
     {NULL, NULL, 0, NULL},
 };
 
