@@ -460,3 +460,62 @@ def test_a_newer_model_of_the_same_joints_carries_the_loop_on(irb):
     with pytest.raises(InvalidInputError, match="differ"):
         controller.use_robot(renamed)
     assert controller.robot is longer
+
+
+def test_the_checked_input_entries_leave_the_controller_as_set_twist_and_set_joint_state_do(irb, rng):
+    """set_valid_twist / set_matched_joint_state (ik_node's compiled fast path) against set_twist / set_joint_state:
+    two controllers fed the same stream, one each way (the fast one falling back where the checks refuse, as ik_node
+    does), give the same cycles: pauses past command_timeout (twist_hold), stale states, joints in their margins,
+    rejected and undecodable inputs."""
+    changes = {"command_timeout": 0.05, "twist_hold": 0.2, "joint_state_timeout": 0.05, "max_joint_acceleration": 50.0}
+    reference, checked = make(irb, **changes), make(irb, **changes)
+    names = list(irb.joint_names)
+    checker = JointStateMatcher(names)
+    t, period, kinds = 0.0, 0.005, set()
+    for _ in range(600):
+        t += period * float(rng.choice([1, 1, 1, 1, 2, 12, 50]))
+        if rng.random() < 0.7:
+            twist = rng.normal(scale=0.1, size=6).tolist()
+            if rng.random() < 0.1:
+                twist[rng.integers(6)] = [math.nan, math.inf, 10.0][rng.integers(3)]
+            refused = _accepted(reference.set_twist, twist, "", t) is None
+            try:
+                command = checked.validator.validate(twist, "")
+            except InvalidInputError:
+                assert refused and _accepted(checked.set_twist, twist, "", t) is None
+            else:
+                assert not refused
+                checked.set_valid_twist(command.twist, t)
+        elif rng.random() < 0.1:
+            reference.reject_twist()
+            checked.reject_twist()
+        if rng.random() < 0.4:
+            q = GENERIC + rng.normal(scale=0.05, size=6)
+            if rng.random() < 0.3:  # a joint at its limit: the margin stage's
+                k = rng.integers(6)
+                q[k] = irb.upper[k] - 0.01 if rng.random() < 0.5 else irb.lower[k] + 0.01
+            if rng.random() < 0.1:
+                q[rng.integers(6)] = [math.nan, 2e6][rng.integers(2)]
+            refused = _accepted(reference.set_joint_state, names, q.tolist(), t) is None
+            try:
+                matched = checker.positions(names, q.tolist())
+            except InvalidInputError:
+                assert refused and _accepted(checked.set_joint_state, names, q.tolist(), t) is None
+            else:
+                assert not refused
+                checked.set_matched_joint_state(matched, t)
+        a, b = reference.step(t), checked.step(t)
+        assert a.qdot.tobytes() == b.qdot.tobytes() and a.code == b.code and a.solved == b.solved
+        assert np.array(a.status).tobytes() == np.array(b.status).tobytes()
+        assert reference.counters == checked.counters
+        kinds.add(a.code)
+    assert kinds >= {StatusCode.OK, StatusCode.STALE_COMMAND, StatusCode.INVALID_INPUT, StatusCode.JOINT_LIMIT}
+
+
+def _accepted(setter, *args):
+    """``setter(*args)``; None when it raised InvalidInputError (the input was refused), else True."""
+    try:
+        setter(*args)
+    except InvalidInputError:
+        return None
+    return True

@@ -172,6 +172,16 @@ class IkController:
         self._twist_time = now
         self._twist_rejected = False
 
+    def set_valid_twist(self, twist: Array, now: float) -> None:
+        """A base-frame twist ``(6,)`` already validated as :meth:`set_twist` validates one (finite, within
+        max_twist_linear and max_twist_angular: ``gdls_ik._fast.twist_array``); the rest is set_twist's, kept in
+        step with it by the tests (test_controller: both paths give the same cycles). ``twist`` is kept, not copied."""
+        self.counters.twists += 1
+        self._twist_after_pause = now - self._twist_time > self.config.command_timeout
+        self._twist = TwistCommand(twist)
+        self._twist_time = now
+        self._twist_rejected = False
+
     def reject_twist(self) -> None:
         """A twist message that could not even be decoded."""
         self.counters.rejected_twists += 1
@@ -190,6 +200,16 @@ class IkController:
         self._q_time = now
         self._q_rejected = False
         self.margin.observe(q)  # once per state, not per cycle
+
+    def set_matched_joint_state(self, q: Array, now: float) -> None:
+        """Joint positions ``q`` already in model order and checked as :meth:`set_joint_state` checks them (each
+        finite and within ±MAX_POSITION: ``gdls_ik._fast.joint_positions``); the rest is set_joint_state's, kept
+        in step with it by the tests. ``q`` is kept, not copied."""
+        self.counters.joint_states += 1
+        self._q = q
+        self._q_time = now
+        self._q_rejected = False
+        self.margin.observe(q)
 
     def measured(self, now: float) -> Array | None:
         """The last accepted joint positions if still fresh at ``now`` (within ``joint_state_timeout``), else None."""
