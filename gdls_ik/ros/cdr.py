@@ -140,6 +140,11 @@ class JointStateDecoder:
         self._names_bytes = b""
         self._names: list[str] = []
 
+    def names_layout(self) -> tuple[int, bytes, list[str]]:
+        """The cached names: (their offset, their bytes, count included, the names) of the last message whose names
+        were decoded (``-1, b"", []`` before any); a message with these bytes at this offset has these names."""
+        return self._names_at, self._names_bytes, self._names
+
     def decode(self, data: bytes) -> tuple[list[str], tuple[float, ...]] | None:
         if not little_endian(data):
             return None

@@ -46,6 +46,7 @@ from gdls_ik.kinematics import Robot, load_robot
 from gdls_ik.recording.format import JOINT_VELOCITY_TOPIC, default_folder, recording_file_name, started_at
 from gdls_ik.ros.cdr import Float64ArrayEncoder, JointStateDecoder, decode_twist, decode_twist_stamped
 from gdls_ik.ros.conversions import stamp, twist_values
+from gdls_ik.ros.fast_inputs import StateLayout, joint_positions, twist_array
 from gdls_ik.ros.msg_definitions import type_name
 from gdls_ik.ros.outputs import CommandOutput
 from gdls_ik.ros.recorder import RunRecorder
@@ -108,6 +109,8 @@ class IkNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # Outputs are serialized by hand (gdls_ik.ros.cdr: the bytes rclpy would produce, ~15x cheaper).
         self._state_decoder = JointStateDecoder()
+        # The compiled fast path of the inputs (gdls_ik.ros.fast_inputs), None when it is off: the Python path alone.
+        self._state_layout = StateLayout() if joint_positions is not None else None
         self._status_encoder = Float64ArrayEncoder(len(STATUS_FIELDS), STATUS_LABEL)
         self._status_every = int(values["status_decimation"])
         self._status_countdown = 0  # cycles until the next status is due
@@ -319,6 +322,12 @@ class IkNode(Node):
 
     def _apply_twist(self, controller: IkController, data: bytes, received: float) -> None:
         try:
+            if twist_array is not None and not self._stamped:  # the common case in one C call, else the Python path
+                validator = controller.validator
+                twist = twist_array(data, validator.max_linear, validator.max_angular)
+                if twist is not None:
+                    controller.set_valid_twist(twist, received)
+                    return
             if self._stamped:
                 decoded = decode_twist_stamped(data)
                 if decoded is None:  # big-endian: rclpy's decoder
@@ -338,11 +347,20 @@ class IkNode(Node):
 
     def _apply_state(self, controller: IkController, data: bytes, received: float) -> bool:
         try:
+            fast_path = self._state_layout
+            if fast_path is not None and fast_path.layout is not None and joint_positions is not None:
+                q = joint_positions(data, fast_path.layout)  # names the Python path accepted: one C call
+                if q is not None:
+                    controller.set_matched_joint_state(q, received)
+                    return True
             decoded = self._state_decoder.decode(data)
             if decoded is None:  # big-endian: rclpy's decoder
                 message = deserialize_message(data, JointState)
-                decoded = message.name, message.position
+                controller.set_joint_state(message.name, message.position, received)
+                return True
             controller.set_joint_state(decoded[0], decoded[1], received)
+            if fast_path is not None:  # accepted: the fast path takes the next states with these names
+                fast_path.learn(self._state_decoder, controller.matcher)
             return True
         except InvalidInputError as error:
             self._warn("state", f"rejected joint state: {error}")
