@@ -36,7 +36,7 @@ def native_extensions() -> list[Extension]:
         Extension(
             "gdls_ik._fast",
             [f"{native}/_fast.c"],
-            depends=[f"{native}/gdls_core.h", f"{native}/mcap_messages.h", f"{native}/cycle_limits.h"],
+            depends=[f"{native}/gdls_core.h", f"{native}/mcap_messages.h", f"{native}/cycle_limits.h", f"{native}/cdr_inputs.h"],
             include_dirs=[numpy.get_include()],
             # no fused multiply-add: native/cycle_limits.h reproduces math.hypot bit for bit (GCC and clang)
             extra_compile_args=["-ffp-contract=off"],

@@ -107,6 +107,8 @@ static PyObject *new_array(npy_intp d0, npy_intp d1, double **data)
     return a;
 }
 
+#include "cdr_inputs.h" /* twist_array, joint_positions: ik_node's inputs from their CDR bytes */
+
 /* ------------------------------------------------------------------ Solver */
 
 typedef struct {
@@ -499,6 +501,7 @@ static PyMethodDef module_methods[] = {
     {"write_messages", (PyCFunction)(void (*)(void))py_write_messages, METH_FASTCALL,
      "write_messages(pending, channels, stamped, counts, chunk, indexes, span, chunk_size) -> written: McapWriter.write "
      "for the deque's messages, into the chunk in progress (native/mcap_messages.h)"},
+    GDLS_CDR_INPUT_METHODS
     {NULL, NULL, 0, NULL},
 };
 
