@@ -593,3 +593,30 @@ def _accepted(setter, *args):
     except InvalidInputError:
         return None
     return True
+
+
+def test_the_compiled_margin_test_answers_as_the_python_one(rng, monkeypatch):
+    """PositionMargin.in_margin in C (float64 arrays) and in Python: the same answer on the edges, NaN and inf."""
+    from gdls_ik.control.limits import position
+
+    if position._in_margin is None:
+        pytest.skip("the C extension is not built")
+    lower = np.array([-2.0, -math.inf, -1.0, -3.0, -0.5, -math.inf])
+    upper = np.array([2.0, math.inf, 1.0, 3.0, 0.5, 1.0])
+    margin = position.PositionMargin(lower, upper, 0.1)
+    edges = np.concatenate([margin._low_edge, margin._high_edge])
+    special = [math.nan, math.inf, -math.inf, 0.0, *edges[np.isfinite(edges)], *np.nextafter(edges, 0.0)]
+    answers = {True: 0, False: 0}
+    for _ in range(3000):
+        q = rng.uniform(-0.45, 0.45, 6)  # inside every margin but the fifth joint's now and then
+        picks = rng.random(6) < 0.08
+        q[picks] = rng.choice(special, picks.sum())
+        compiled = margin.in_margin(q)
+        with monkeypatch.context() as patch:
+            patch.setattr(position, "_in_margin", None)
+            python = margin.in_margin(q)
+        assert compiled is python, q
+        answers[python] += 1
+    assert min(answers.values()) > 300
+    assert position._in_margin(q.astype(np.float32), margin._low_edge, margin._high_edge) is None  # → Python's
+    assert position._in_margin(q[:5], margin._low_edge, margin._high_edge) is None

@@ -495,7 +495,25 @@ static PyObject *py_eigh6(PyObject *module, PyObject *g_obj)
     return Py_BuildValue("(NNi)", wa, va, sweeps);
 }
 
+/* in_margin(q, low, high) -> bool, or None unless all three are float64 (n,) ndarrays (gdls_in_margin) */
+static PyObject *py_in_margin(PyObject *Py_UNUSED(module), PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "in_margin(q, low, high) takes 3 arguments");
+        return NULL;
+    }
+    double q[GDLS_MAX_JOINTS], low[GDLS_MAX_JOINTS], high[GDLS_MAX_JOINTS];
+    if (!PyArray_Check(args[0]) || PyArray_NDIM((PyArrayObject *)args[0]) != 1) Py_RETURN_NONE;
+    const npy_intp n = PyArray_DIM((PyArrayObject *)args[0], 0);
+    if (n > GDLS_MAX_JOINTS || !read_array(args[0], 1, n, 0, q, NULL) || !read_array(args[1], 1, n, 0, low, NULL)
+        || !read_array(args[2], 1, n, 0, high, NULL))
+        Py_RETURN_NONE;
+    return PyBool_FromLong(gdls_in_margin(q, low, high, n));
+}
+
 static PyMethodDef module_methods[] = {
+    {"in_margin", (PyCFunction)(void (*)(void))py_in_margin, METH_FASTCALL,
+     "in_margin(q, low, high) -> whether any q_i <= low_i or q_i >= high_i; None unless three float64 (n,) arrays"},
     {"eigh6", py_eigh6, METH_O,
      "eigh6(g) -> (w descending, V, sweeps): Householder + QL, then Jacobi, on a symmetric 6x6 (-1: no convergence)"},
     {"write_messages", (PyCFunction)(void (*)(void))py_write_messages, METH_FASTCALL,

@@ -141,4 +141,12 @@ static int gdls_cycle_limits(const double *limits, ptrdiff_t n, double *qdot, co
     return isfinite(sum) ? code : -1;
 }
 
+/* position.py's PositionMargin.in_margin: whether any q_i <= low_i or q_i >= high_i (NaN: neither). */
+static int gdls_in_margin(const double *q, const double *low, const double *high, ptrdiff_t n)
+{
+    for (ptrdiff_t i = 0; i < n; i++)
+        if (q[i] <= low[i] || q[i] >= high[i]) return 1;
+    return 0;
+}
+
 #endif

@@ -306,17 +306,16 @@ class IkNode(Node):
             self._twist_used = twist
             self.taken["twists"] += 1
             self._apply_twist(controller, *twist)
-        if not self._states:  # most cycles: twists come faster than joint states
-            return
-        pending = list(self._states)
-        self._states.clear()
-        for k, (data, received) in enumerate(reversed(pending)):
-            self.taken["joint_states"] += 1
+        states, taken = self._states, self.taken
+        while states:  # newest first (most cycles: none, twists come faster than joint states)
+            data, received = states.pop()
+            taken["joint_states"] += 1
             if data == self._refused_state:
                 controller.reject_joint_state()
                 continue
             if self._apply_state(controller, data, received):
-                self.taken["superseded_joint_states"] += len(pending) - 1 - k
+                taken["superseded_joint_states"] += len(states)
+                states.clear()
                 break
             self._refused_state = data
 

@@ -221,9 +221,11 @@ def spin(node: Node, executor_kind: str, stop: StopFlag) -> None:
                 continue
             # Each spin_once handles one event, so the deadline is looked at after every message, whatever
             # their rate; a deadline that did not move (a failed cycle) leaves timeout 0: messages still flow.
-            if now >= clock.cycle_deadline():
+            deadline = clock.cycle_deadline()
+            if now >= deadline:
                 clock.on_deadline(now)
-            timeout = min(0.1, max(0.0, clock.cycle_deadline() - time.monotonic()))
+                deadline, now = clock.cycle_deadline(), time.monotonic()
+            timeout = min(0.1, max(0.0, deadline - now))
             if holder is None:
                 executor.spin_once(timeout_sec=timeout)
             else:
