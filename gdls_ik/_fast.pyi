@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
+API: int
 MAX_JOINTS: int
 MAX_SWEEPS: int
 MAX_INPUT_SQUARED: float
@@ -34,6 +35,9 @@ class Solver:
         max_sweeps: int = ...,
     ) -> None: ...
     def __call__(self, jacobian: Any, xdot: Any, /) -> Any: ...
+    def cycle(
+        self, jacobian: Any, xdot: Any, previous: Any, limits: Any, dt: float, /
+    ) -> tuple[Array, Array, Array, list[float], int] | None: ...
     def batch(
         self, jacobian: Array, xdot: Array, qdot: Array, sigma: Array, damping: Array, cartesian_error: Array, /
     ) -> list[int]: ...

@@ -26,6 +26,11 @@ ENVIRONMENT = "GDLS_IK_NATIVE"
 MIN_SPLIT_SOLVE = 1024
 
 
+#: The interface this package expects of the extension (native/_fast.c's GDLS_FAST_API): a build of another one
+#: (an older .so a failed rebuild left in place) is not used, as if it were not built.
+API = 2
+
+
 def _load() -> tuple[ModuleType | None, str]:
     if os.environ.get(ENVIRONMENT, "1").strip().lower() in ("0", "false", "no", "off"):
         return None, f"disabled by {ENVIRONMENT}={os.environ[ENVIRONMENT]}"
@@ -33,7 +38,15 @@ def _load() -> tuple[ModuleType | None, str]:
         _fast = importlib.import_module("gdls_ik._fast")  # by name: a submodule, not the package's __init__
     except ImportError as error:  # not built (no compiler at install time), or built against another numpy ABI
         return None, f"gdls_ik._fast is not importable ({error}); `make venv` or `make native` builds it"
-    return _fast, ""
+    return usable(_fast)
+
+
+def usable(module: ModuleType) -> tuple[ModuleType | None, str]:
+    """``module`` if it is the extension this package expects (its ``API``), else None and why."""
+    api = getattr(module, "API", None)
+    if api != API:
+        return None, f"gdls_ik._fast is a build of interface {api}, not {API} (stale); `make native` rebuilds it"
+    return module, ""
 
 
 fast, REASON = _load()

@@ -548,3 +548,20 @@ def test_resolver_parameters_are_read_only():
     for name in ("method", "lambda_max", "epsilon", "manipulability_threshold", "gamma_max", "rcond", "cdls_scope"):
         with pytest.raises(AttributeError):
             setattr(r, name, getattr(r, name))
+
+
+def test_a_build_of_another_interface_is_not_used():
+    """A stale extension (an older .so a failed rebuild left in place) is refused at import, as if absent, with
+    the reason: it would lack functions the package calls (an AttributeError at the first cycle)."""
+    import types
+
+    from gdls_ik import compiled
+
+    stale = types.ModuleType("gdls_ik._fast")
+    for api in (None, compiled.API - 1, compiled.API + 1):
+        if api is not None:
+            stale.API = api  # type: ignore[attr-defined]
+        module, reason = compiled.usable(stale)
+        assert module is None and "stale" in reason and "make native" in reason
+    if compiled.fast is not None:
+        assert compiled.usable(compiled.fast) == (compiled.fast, "")

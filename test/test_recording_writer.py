@@ -233,3 +233,36 @@ def test_the_compiled_batch_write_leaves_what_it_does_not_take_to_python(tmp_pat
     assert times[0] == 10 and times[1] >= before and times[2] == 30
     with pytest.raises(TypeError):  # arguments of the wrong kind: an error, nothing written
         fast.write_messages([], {}, {}, {}, b"", {}, [0, 0], 10)
+
+
+@pytest.mark.parametrize("fail_after", [3000, 6000, 9000])
+def test_a_disk_that_fails_during_a_batch_fails_both_paths_alike(tmp_path, monkeypatch, fail_after):
+    """The stream fails in the middle of write_all (a chunk closing on a full disk): on the compiled and the
+    Python path alike the file is failed with the disk's error, the queue is emptied, nothing is raised."""
+    import collections
+
+    from gdls_ik.recording import writer as writer_module
+    from gdls_ik.ros.recorder import McapWriter
+
+    class Full(io.BytesIO):
+        def write(self, data) -> int:  # type: ignore[override]
+            if self.tell() + len(data) > fail_after:
+                raise OSError(28, "No space left on device")
+            return super().write(data)
+
+    outcomes = []
+    for compiled in (True, False):
+        with monkeypatch.context() as patch:
+            if not compiled:
+                patch.setattr(writer_module, "fast", None)
+            writer = McapWriter(tmp_path / f"{compiled}.mcap", chunk_size=1024, compression="none", opener=lambda _: Full())
+            channel = writer.add_channel("/status", "std_msgs/msg/Float64MultiArray")
+            queue: collections.deque[tuple[str, bytes, int | None]] = collections.deque()
+            written = 0
+            while writer.error is None and written < 200:
+                queue.extend(("status", b"\x00\x01\x00\x00" + bytes(60), 10 + written + k) for k in range(7))
+                written += 7
+                writer.write_all(queue, {"status": channel})
+                assert not queue
+            outcomes.append((writer.error is not None and "No space left" in writer.error, writer.closed, written))
+    assert outcomes[0] == outcomes[1] and outcomes[0][:2] == (True, True)

@@ -7,8 +7,11 @@ Each cycle (``step``):
    longer pause than that — a key press — stays fresh ``twist_hold`` if that is longer, so a keyboard's repeat
    delay does not stutter; twists that stream stop ``command_timeout`` after the last). In each case the
    target is q̇ = 0.
-2. Otherwise q̇ = resolver(J(q), Ẋ) with Ẋ in the base frame (FK and J once per joint state; q̇ = M·Ẋ
-   once twists outnumber states for a method linear in Ẋ, :class:`gdls_ik.resolvers.operator.OperatorCache`).
+2. Otherwise q̇ = resolver(J(q), Ẋ) with Ẋ in the base frame (FK and J once per joint state). With the C
+   extension, a compiled method that keeps no state, no secondary task, no joint in its margin and a base-frame
+   twist, the solve and the limit stages below are one C call (``Solver.cycle``: every twist solved in full, the
+   same bits as this Python cycle solving in full); otherwise q̇ = M·Ẋ once twists outnumber states for a method
+   linear in Ẋ (:class:`gdls_ik.resolvers.operator.OperatorCache`, within 1e-12 of a full solve).
    A twist stamped with the tool frame or another link F of the chain is turned into the base axes,
    [v; ω]_base = [R_F v; R_F ω], still the motion of the tool point (:mod:`gdls_ik.control.command`); R_F comes
    from FK at the measured q once per joint state and frame, not per twist.
@@ -51,7 +54,7 @@ from gdls_ik.resolvers import TWIST_DIM, Resolver
 from gdls_ik.resolvers.operator import OperatorCache
 
 Array = NDArray[np.float64]
-_CODES = tuple(StatusCode)  # code value → StatusCode, cheaper than the enum's call
+_CODES = {int(code): code for code in StatusCode}  # code value → StatusCode, cheaper than the enum's call
 
 
 @dataclass(slots=True)

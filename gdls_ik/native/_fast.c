@@ -15,7 +15,13 @@
  *   Chain.batch(q (N, n), pose (N, 4, 4), jacobian (N, 6, n)) -> None
  * write into the arrays they are given (float64, C-contiguous, aligned, the outputs writable and apart from the
  * inputs), with the GIL released: two threads on the two halves of a batch really run in parallel.
- * The numeric core is gdls_core.h; write_messages, the recorder's per-message path, is mcap_messages.h. */
+ * ik_node's hot path, each beside the Python code it gives the same result as (None: that code decides):
+ *   Solver.cycle(jacobian, xdot, previous, limits, dt) -> (qdot, sigma, damping, status, code): a cycle's solve,
+ *       speed limit, acceleration ramp and status (cycle_limits.h); in_margin(q, low, high) -> bool
+ *   twist_array(data, max_linear, max_angular), joint_positions(data, layout): the two inputs from their CDR
+ *       bytes (cdr_inputs.h)
+ *   write_messages(...): McapWriter.write for a batch of messages (mcap_messages.h)
+ * The numeric core is gdls_core.h. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <structmember.h>
@@ -23,6 +29,11 @@
 #include <numpy/arrayobject.h>
 
 #include "gdls_core.h"
+
+/* What this build offers, for gdls_ik/compiled.py: a stale build in place (an older .so left by a failed
+ * rebuild) is refused there rather than found lacking a function at a call.  Raise it with every change of the
+ * module's functions or their meaning, with compiled.API. */
+#define GDLS_FAST_API 2
 #include "mcap_messages.h"
 #include "cycle_limits.h"
 
@@ -536,6 +547,7 @@ PyMODINIT_FUNC PyInit__fast(void)
     if (!m) return NULL;
     if (PyModule_AddObjectRef(m, "Solver", (PyObject *)&SolverType) < 0
         || PyModule_AddObjectRef(m, "Chain", (PyObject *)&ChainType) < 0
+        || PyModule_AddIntConstant(m, "API", GDLS_FAST_API) < 0
         || PyModule_AddIntConstant(m, "MAX_JOINTS", GDLS_MAX_JOINTS) < 0
         || PyModule_AddIntConstant(m, "MAX_SWEEPS", GDLS_MAX_SWEEPS) < 0
         || PyModule_AddObject(m, "MAX_INPUT_SQUARED", PyFloat_FromDouble(GDLS_MAX_INPUT_SQUARED)) < 0

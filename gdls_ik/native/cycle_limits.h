@@ -8,7 +8,9 @@
  * and the cycle's status (control/status.py, STATUS_FIELDS order): code, σ_min, ‖ė_x‖ (of the solve, before the
  * speed limit: scaling keeps the direction), ‖q̇‖ (of the output), s, λ_1..6, σ_1..6, 0, 0 (no secondary task).
  * Every operation is the Python stages' own, in their order, and the norms are math.hypot's (gdls_vector_norm),
- * so the result is the Python cycle's bit for bit (test/test_controller.py compares them). */
+ * so the result is the Python cycle's bit for bit when that solves in full (test/test_controller.py compares
+ * them; after 12 twists on one joint state the Python cycle answers by q̇ = M·Ẋ, within 1e-12 of a solve), but
+ * for norms of subnormal vectors (below 2.2e-308), which may differ by an ulp from this interpreter's. */
 #ifndef GDLS_CYCLE_LIMITS_H
 #define GDLS_CYCLE_LIMITS_H
 
@@ -21,7 +23,7 @@
 #define GDLS_CODE_VELOCITY_LIMITED 2
 #define GDLS_STATUS_SIZE 19
 
-/* math.hypot(*x) bit for bit: CPython's vector_norm (Modules/mathmodule.c), whose squares and sums are exact
+/* math.hypot(*x) (to the bit on normal numbers): CPython's vector_norm (Modules/mathmodule.c), whose squares and sums are exact
  * double-length ones.  Needs -ffp-contract=off (setup.py): a fused multiply-add would change the bits. */
 typedef struct {
     double hi, lo;

@@ -112,19 +112,24 @@ static int write_one(PyObject *item, PyObject *channels, PyObject *stamped, PyOb
     } else if (!PyByteArray_CheckExact(index)) {
         return 0;
     }
-    PyObject *next = PyLong_FromLongLong(previous + 1);
-    if (!next) return -1;
-    const int stored = PyDict_SetItem(counts, channel, next);
-    Py_DECREF(next);
-    if (stored < 0) return -1;
-
-    const Py_ssize_t offset = PyByteArray_GET_SIZE(chunk);
-    unsigned char *pair = grow(index, 16);
-    if (!pair) return -1;
-    put_le(pair, log_time, 8);
-    put_le(pair + 8, (uint64_t)offset, 8);
+    /* the record and its index entry first, the count last: a failure (MemoryError) leaves all three as they were */
+    const Py_ssize_t offset = PyByteArray_GET_SIZE(chunk), indexed = PyByteArray_GET_SIZE(index);
     unsigned char *record = grow(chunk, MCAP_MESSAGE_HEAD + size);
     if (!record) return -1;
+    unsigned char *pair = grow(index, 16);
+    PyObject *next = pair ? PyLong_FromLongLong(previous + 1) : NULL;
+    if (!next || PyDict_SetItem(counts, channel, next) < 0) {
+        Py_XDECREF(next);
+        PyObject *type, *value, *traceback;
+        PyErr_Fetch(&type, &value, &traceback); /* shrinking back cannot fail, but keep the first error */
+        PyByteArray_Resize(index, indexed);
+        PyByteArray_Resize(chunk, offset);
+        PyErr_Restore(type, value, traceback);
+        return -1;
+    }
+    Py_DECREF(next);
+    put_le(pair, log_time, 8);
+    put_le(pair + 8, (uint64_t)offset, 8);
     record[0] = MCAP_OPCODE_MESSAGE;
     put_le(record + 1, (uint64_t)(MCAP_MESSAGE_HEAD - 9 + size), 8);
     put_le(record + 9, (uint64_t)id, 2);
