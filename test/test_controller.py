@@ -465,28 +465,38 @@ def test_a_newer_model_of_the_same_joints_carries_the_loop_on(irb):
 
 
 # -- the compiled cycle -----------------------------------------------------------------------------------
-def _random_run(robot, config: IkConfig, seed: int, cycles: int = 400) -> tuple[list, list]:
+def _random_run(robot, config: IkConfig, seed: int, cycles: int = 400, events=None) -> tuple[list, list]:
     """Two controllers on one random input sequence, one on the compiled cycle (Solver.cycle) where it applies
-    and one on the Python cycle alone: their cycles, and how many the compiled one served."""
+    and one on the Python cycle alone: their cycles, and how many the compiled one served. ``events``: cycle →
+    what is done to both controllers before it (a new parameter set, a new model)."""
     compiled, python = IkController(robot, config), IkController(robot, config)
-    python._compiled_cycle = None
-    python._solver.build_after = 10**9  # full solves, as the compiled cycle (M·Ẋ is within 1e-12 of them)
     assert compiled._compiled_cycle is not None
     served = [0]
-    inner = compiled._compiled_cycle
 
-    def counting(*args):
-        result = inner(*args)
-        served[0] += result is not None
-        return result
+    def watch() -> None:  # again after anything that sets the resolver: the reference on full Python solves
+        python._compiled_cycle = None
+        python._solver.build_after = 10**9  # full solves, as the compiled cycle (M·Ẋ is within 1e-12 of them)
+        inner = compiled._compiled_cycle
+        if inner is not None:
 
-    compiled._compiled_cycle = counting
+            def counting(*args):
+                result = inner(*args)
+                served[0] += result is not None
+                return result
+
+            compiled._compiled_cycle = counting
+
+    watch()
     rng = np.random.default_rng(seed)
     names = list(robot.joint_names)
     lower, upper = np.maximum(robot.lower, -3.0), np.minimum(robot.upper, 3.0)
     q = (lower + upper) / 2
     now, out = 0.0, ([], [])
-    for _ in range(cycles):
+    for k in range(cycles):
+        if events and k in events:
+            for controller in (compiled, python):
+                events[k](controller)
+            watch()
         now += rng.choice([0.001, 0.001, 0.0004, 0.003, 0.02]) * (30 if rng.random() < 0.01 else 1)  # stale now and then
         if rng.random() < 0.4:  # a new state every few cycles
             q = np.clip(q + rng.normal(scale=0.05, size=len(q)), lower, upper)
@@ -620,3 +630,36 @@ def test_the_compiled_margin_test_answers_as_the_python_one(rng, monkeypatch):
     assert min(answers.values()) > 300
     assert position._in_margin(q.astype(np.float32), margin._low_edge, margin._high_edge) is None  # → Python's
     assert position._in_margin(q[:5], margin._low_edge, margin._high_edge) is None
+
+
+def test_the_compiled_cycle_follows_new_parameters_and_models(robot):
+    """configure() and use_robot() mid-run: the compiled cycle stops for a secondary task or a method it does not
+    compile (sdls, gdls_adaptive) and comes back after, on the new limits; every cycle is the reference's bits."""
+    off: list[bool] = []  # after each event, for the compiled controller (first) and the reference: cycle off?
+
+    def change(**values):
+        def apply(controller):
+            controller.configure(controller.config.updated(**values))
+            off.append(controller._compiled_cycle is None)
+
+        return apply
+
+    def new_model(controller):
+        controller.use_robot(load_robot(robot.name))
+        off.append(controller._compiled_cycle is None)
+
+    events = {
+        100: change(nullspace_objective="joint_centering"),
+        200: change(nullspace_objective="none", method="sdls"),
+        300: change(method="gdls_adaptive"),
+        400: change(method="dls", lambda_max=0.2, max_joint_velocity=0.05),
+        500: new_model,
+        600: change(method="gdls", max_joint_acceleration=math.inf),
+    }
+    compiled, python, served = _random_run(robot, IkConfig(), seed=zlib.crc32(robot.name.encode()), cycles=700, events=events)
+    for k, (a, b) in enumerate(zip(compiled, python, strict=True)):
+        assert a.code == b.code, k
+        np.testing.assert_array_equal(a.qdot, b.qdot, err_msg=f"cycle {k}")
+        assert a.status == b.status, k
+    assert off[::2] == [True, True, True, False, False, False]  # the compiled controller's, event by event
+    assert served > 150  # the first hundred and the last three hundred cycles, mostly

@@ -576,6 +576,35 @@ def test_spun_by_its_own_loop_the_node_runs_its_cycles_by_deadline_without_the_r
     node.destroy_node()
 
 
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_a_context_shut_down_under_the_spin_loop_ends_it(ros, executor):
+    """A context shut down from outside ends the node's own loop (by deadline, as the ik_node executable runs it),
+    on both executors: rclpy's ExternalShutdownException, or its ok(), which the loop asks every OK_PERIOD s."""
+    import threading
+
+    import rclpy
+    from rclpy.context import Context
+
+    from gdls_ik.ros.runtime import StopFlag, spin
+
+    context = Context()
+    rclpy.init(context=context, domain_id=ros.domain_id)
+    node = IkNode(overrides={"rate_hz": 200.0, "recording.enabled": False}, context=context, namespace=ros.namespace)
+    loop = threading.Thread(target=spin, args=(node, executor, StopFlag()), daemon=True)
+    loop.start()
+    try:
+        deadline = time.monotonic() + 30.0
+        while node.controller is None or node.controller.counters.cycles < 20:  # the loop runs the cycles
+            assert time.monotonic() < deadline and loop.is_alive()
+            time.sleep(0.01)
+        context.try_shutdown()
+        loop.join(timeout=30.0)
+        assert not loop.is_alive()
+    finally:
+        context.try_shutdown()
+        node.destroy_node()
+
+
 def test_the_spin_loop_serves_every_ready_subscription_in_turn_on_the_single_executor(ros):
     """A subscription with a backlog must not starve the next one. rclpy's Python executor restarts its walk
     over the ready entities at the first subscription whenever spin_once's arguments change, and the loop's
