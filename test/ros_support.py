@@ -120,9 +120,18 @@ def start_node(
 ) -> subprocess.Popen[str]:
     """``python -m gdls_ik.ros.<module> --ros-args ...`` in its own process on ``domain_id``; ``popen``: more Popen options."""
     args = [sys.executable, "-m", f"gdls_ik.ros.{module}", *ros_args((), parameters, namespace)]
-    # A file, not a pipe: a node that logs a lot must never block on a full pipe.
-    log = tempfile.TemporaryFile("w+")  # noqa: SIM115 - lives as long as the process, closed with it
-    process = subprocess.Popen(args, env=ros_env(domain_id), stdout=log, stderr=subprocess.STDOUT, text=True, cwd=ROOT, **popen)
+    return logged_process(args, env=ros_env(domain_id), cwd=ROOT, **popen)
+
+
+def logged_process(args: list[str], **popen: Any) -> subprocess.Popen[str]:
+    """``args`` started with its stdout and stderr in a file (:func:`output_of` reads it at any time).
+
+    A file, not a pipe: a process that logs a lot must never block on a full pipe. Opened for appending: the
+    child shares the file's offset with this process, and output_of's seek(0) moved it under a process still
+    writing, whose next lines then overwrote the start of its own output (a dump's header lost under load).
+    """
+    log = tempfile.TemporaryFile("a+")  # noqa: SIM115 - lives as long as the process, closed with it
+    process = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, text=True, **popen)
     process.log = log  # type: ignore[attr-defined]
     return process
 

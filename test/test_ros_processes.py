@@ -12,7 +12,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, Twist
-from ros_support import ROOT, Ros, check_stops, next_domain_id, output_of, ros_env, start_node, stop_node, stopped_at
+from ros_support import (
+    ROOT,
+    Ros,
+    check_stops,
+    logged_process,
+    next_domain_id,
+    output_of,
+    ros_env,
+    start_node,
+    stop_node,
+    stopped_at,
+)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -149,6 +160,20 @@ def test_closed_loop_with_sim_arm_moves_the_tool_as_commanded(ros, interface):
     finally:
         results = [stop_node(p) for p in (ik, sim)]
     assert all(code == 0 for code, _ in results), [out for _, out in results]
+
+
+def test_reading_a_process_output_while_it_writes_loses_none_of_it():
+    """output_of reads the log from its start while the process goes on writing: every line, in order (the
+    log's offset was shared, and a read moved it back under the writer, which then overwrote its first lines)."""
+    lines = 20_000
+    writer = "import sys\nfor i in range(%d):\n    sys.stdout.write(f'{i}\\n'); sys.stdout.flush()" % lines
+    process = logged_process([sys.executable, "-c", writer])
+    reads = 0
+    while process.poll() is None:
+        output_of(process)
+        reads += 1
+    assert process.wait() == 0 and reads > 10
+    assert output_of(process) == "".join(f"{i}\n" for i in range(lines))
 
 
 def test_a_node_shows_its_stacks_on_the_dump_signal_and_still_stops_cleanly(ros):
