@@ -126,11 +126,9 @@ def start_node(
 def logged_process(args: list[str], **popen: Any) -> subprocess.Popen[str]:
     """``args`` started with its stdout and stderr in a file (:func:`output_of` reads it at any time).
 
-    A file, not a pipe: a process that logs a lot must never block on a full pipe. Opened for appending: the
-    child shares the file's offset with this process, and output_of's seek(0) moved it under a process still
-    writing, whose next lines then overwrote the start of its own output (a dump's header lost under load).
+    A file, not a pipe: a process that logs a lot must never block on a full pipe.
     """
-    log = tempfile.TemporaryFile("a+")  # noqa: SIM115 - lives as long as the process, closed with it
+    log = tempfile.TemporaryFile("w+")  # noqa: SIM115 - lives as long as the process, closed with it
     process = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, text=True, **popen)
     process.log = log  # type: ignore[attr-defined]
     return process
@@ -142,10 +140,15 @@ def stop_node(process: subprocess.Popen[str], sig: int = signal.SIGINT, timeout:
 
 
 def output_of(process: subprocess.Popen[str]) -> str:
-    log = process.log  # type: ignore[attr-defined]
-    log.flush()
-    log.seek(0)
-    return log.read()
+    """What the process has written so far. Read with pread, at no offset of the file's: the child shares the
+    file's offset, and a seek(0) here under a process still writing let its next lines overwrite the start of
+    its own output (a stack dump's header was lost so, beside two CPU burners)."""
+    fd = process.log.fileno()  # type: ignore[attr-defined]
+    chunks, at = [], 0
+    while chunk := os.pread(fd, 1 << 20, at):
+        chunks.append(chunk)
+        at += len(chunk)
+    return b"".join(chunks).decode(errors="replace")
 
 
 def stopped_at(commands: list[tuple[float, Any]], settle: int = 3) -> float | None:

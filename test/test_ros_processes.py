@@ -152,9 +152,10 @@ def test_closed_loop_with_sim_arm_moves_the_tool_as_commanded(ros, interface):
         measured = np.median(np.diff(positions, axis=0) / np.diff(stamps)[:, None], axis=0)
         assert len(stamps) > 50
         np.testing.assert_allclose(measured, velocity, atol=0.1 * np.linalg.norm(velocity))
-        # the arm reports the velocities ik_node commands (same joint order)
+        # the arm reports the velocities ik_node commands (same joint order); among its latest states, not
+        # necessarily the last: a loaded machine's stall makes ik_node publish zeros for a cycle now and then
         latest = peer.states[-1]
-        assert list(latest.name) == NAMES and np.abs(np.array(latest.velocity)).max() > 0
+        assert list(latest.name) == NAMES and any(np.abs(np.array(s.velocity)).max() > 0 for s in peer.states[-50:])
         # no twist: ik_node goes stale, sim_arm stops (waited for, not timed: the cross-process test times stops)
         assert ros.spin_until(lambda: not np.array(peer.states[-1].velocity).any(), 5.0), peer.states[-1].velocity
     finally:
@@ -164,9 +165,10 @@ def test_closed_loop_with_sim_arm_moves_the_tool_as_commanded(ros, interface):
 
 def test_reading_a_process_output_while_it_writes_loses_none_of_it():
     """output_of reads the log from its start while the process goes on writing: every line, in order (the
-    log's offset was shared, and a read moved it back under the writer, which then overwrote its first lines)."""
-    lines = 20_000
-    writer = "import sys\nfor i in range(%d):\n    sys.stdout.write(f'{i}\\n'); sys.stdout.flush()" % lines
+    log's offset is shared, and a seek(0) to read it moved it back under the writer, which then overwrote its
+    first lines)."""
+    lines = 60_000
+    writer = f"import sys\nfor i in range({lines}):\n    sys.stdout.write(str(i) + '\\n'); sys.stdout.flush()"
     process = logged_process([sys.executable, "-c", writer])
     reads = 0
     while process.poll() is None:
