@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -78,6 +79,7 @@ def worker(every: int, recording: bool, cycles: int) -> float:
     node.close()
     node.destroy_node()
     rclpy.shutdown()
+    shutil.rmtree(folder, ignore_errors=True)  # the recording
     return took
 
 
