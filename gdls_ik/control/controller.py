@@ -263,8 +263,10 @@ class IkController:
         if q is None or now - self._q_time > config.joint_state_timeout:
             code = max(code, StatusCode.NO_JOINT_STATE)
         twist = self._twist
-        if code == StatusCode.OK and self._compiled_cycle is not None and twist is not None and q is not None:
-            compiled = None if twist.frame is not None or self.margin.active else self._compiled_step(q, twist.twist, dt, now)
+        # the compiled cycle where it applies (see the resolver setter); the Python cycle below otherwise
+        eligible = code == StatusCode.OK and self._compiled_cycle is not None and not self.margin.active
+        if eligible and q is not None and twist is not None and twist.frame is None:
+            compiled = self._compiled_step(q, twist.twist, dt, now)
             if compiled is not None:
                 return compiled
         state = CycleState(self._zeros, code, self._previous, dt, q, sigma=self._sigma, damping=self._damping)

@@ -26,9 +26,9 @@ from gdls_ik.ros.cdr import MAX_STATE_BYTES, JointStateDecoder
 Array = NDArray[np.float64]
 Layout = tuple[int, int, bytes, int, tuple[int, ...]]
 #: ``twist_array(data, max_linear, max_angular)`` -> the base-frame twist (6,), or None; None when compiled is off.
-twist_array: Callable[[bytes, float, float], Array | None] | None = getattr(fast, "twist_array", None)
+twist_array: Callable[[bytes, float, float], Array | None] | None = fast.twist_array if fast is not None else None
 #: ``joint_positions(data, StateLayout.layout)`` -> q in model order, or None; None when compiled is off.
-joint_positions: Callable[[bytes, Layout], Array | None] | None = getattr(fast, "joint_positions", None)
+joint_positions: Callable[[bytes, Layout], Array | None] | None = fast.joint_positions if fast is not None else None
 
 
 class StateLayout:
