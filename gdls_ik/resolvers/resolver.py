@@ -52,6 +52,7 @@ from gdls_ik.native import solve as kernel_solve
 from gdls_ik.resolvers.methods import METHODS, sdls
 from gdls_ik.resolvers.methods.method import Method, MethodParameters, RuleInput, checked_number
 from gdls_ik.resolvers.solution import Solution
+from gdls_ik.resolvers.speed_bound import settled, worst
 from gdls_ik.schema import default_schema
 
 Array = NDArray[np.float64]
@@ -317,11 +318,13 @@ class Resolver:
         h = np.divide(1.0, d, out=np.zeros_like(d), where=keep)
         scale = np.asarray(out.scale, dtype=float)
         qdot = np.einsum("...kj,...k->...j", jac, np.einsum("...ki,...i->...k", u, h * b))
-        if out.bound is not None:  # the rule's ‖q̇‖ ≤ Δ, by construction (module docstring)
-            speed = np.linalg.norm(qdot * scale[..., None] if scale.ndim else qdot * float(scale), axis=-1)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                over = np.where(speed > out.bound, out.bound / speed, 1.0)
-            scale = scale * (over if jac.ndim > 2 else float(over))
+        if out.bound is not None:  # the rule's ‖q̇‖ ≤ Δ, by construction (module docstring), exact when rounded
+            scale = np.broadcast_to(scale, qdot.shape[:-1]).astype(float)
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                over = worst(qdot * scale[..., None], out.bound)
+                limited = over > 1.0  # NaN: not limited, its s stays the rule's
+                if limited.any():
+                    scale = np.where(limited, settled(qdot, scale / np.fmax(over, 1.0), out.bound), scale)
         if scale.ndim:
             qdot = qdot * scale[..., None]
         elif scale != 1.0:

@@ -3,7 +3,8 @@
     s = min(1, min_i v_i/|q̇_i|, Δ/‖q̇‖)
 
 One factor for all joints keeps the direction of q̇, so the tool keeps its direction of motion and only slows
-down (J·(s q̇) = s·J q̇). v_i = inf and Δ = inf mean no bound. A batch ``(B, n)``, one command a row.
+down (J·(s q̇) = s·J q̇). v_i = inf and Δ = inf mean no bound. A batch ``(B, n)``, one command a row. s is
+:mod:`gdls_ik.resolvers.speed_bound`'s: lowered by an ulp or so where fl(s·q̇) would still come out over.
 
 Most cycles are far from every bound, and on a handful of floats each numpy call costs more than its arithmetic.
 So one sum over the whole batch decides first whether any row can be limited: with w = max(max_i |q̇_i|/v_i,
@@ -25,6 +26,7 @@ from numpy.typing import NDArray
 
 from gdls_ik.control.limits.state import CycleRows, unit_scales
 from gdls_ik.control.status import StatusCode
+from gdls_ik.resolvers.speed_bound import bounded, settled, worst
 
 Array = NDArray[np.float64]
 
@@ -48,29 +50,16 @@ class SpeedLimit:
             inverse = 1.0 / self.velocity  # 0 where unlimited
             worst_inverse = np.maximum(inverse.max(initial=0.0), np.reciprocal(np.float64(self.max_joint_velocity)))
             self._bound = float(np.square(worst_inverse))
-        self._inverse_velocity = inverse[None]  # a (1, n) row: (B, n)·(1, n) takes numpy's fast path
         self._delta = np.array(self.max_joint_velocity)  # 0-d: numpy takes it faster than a Python float
         # Δ below every v_i (with room for fl(1/v_i)'s rounding): ‖q̇‖/Δ ≥ max_i |q̇_i|/v_i holds in floating
         # point too (hypot ≥ max_i |q̇_i|, rounding is monotone), so w is ‖q̇‖/Δ and the per-joint ratios are not
         # computed — unless q̇ holds a NaN, which they would carry into w where hypot(NaN, inf) = inf does not.
         self._norm_decides = bool(inverse.max(initial=0.0) * self.max_joint_velocity <= 1.0 - 1e-9)
 
-    @property
-    def inverse_velocity(self) -> list[float]:
-        """1/v_i per joint, 0 where unlimited (what :meth:`scale` multiplies |q̇_i| by)."""
-        return self._inverse_velocity[0].tolist()
-
     def scales(self, qdot: Array) -> Array:
-        """``(B,)`` the largest s ≤ 1 with |s·q̇_i| ≤ v_i for every joint and ‖s·q̇‖ ≤ Δ, for q̇ ``(B, n)``."""
-        return ONE / np.maximum(self._worst(qdot), ONE)
-
-    def _worst(self, qdot: Array, per_joint: bool = True) -> Array:
-        """``(B,)`` max(max_i |q̇_i|/v_i, ‖q̇‖/Δ), the factor a row is over its bounds by (s = 1/max(that, 1));
-        ``per_joint`` False: ‖q̇‖/Δ alone, the same where Δ is below every v_i and q̇ has no NaN."""
-        norm = np.hypot.reduce(qdot, -1) / self._delta  # hypot: no overflow, as math.hypot
-        if not per_joint:
-            return norm
-        return np.maximum(np.maximum.reduce(np.abs(qdot) * self._inverse_velocity, -1), norm)
+        """``(B,)`` the largest s ≤ 1 with |s·q̇_i| ≤ v_i for every joint and ‖s·q̇‖ ≤ Δ, for q̇ ``(B, n)``
+        (:func:`~gdls_ik.resolvers.speed_bound.bounded`: exact in floating point)."""
+        return bounded(qdot, self._delta, self.velocity)
 
     def scale(self, qdot: Array) -> float:
         """:meth:`scales` of one command ``(n,)``."""
@@ -95,17 +84,21 @@ class SpeedLimit:
         if self._bounded(squares):
             rows.scale = unit_scales(count)
             return
-        worst = self._worst(rows.qdot, not self._norm_decides or not math.isfinite(squares))  # inf: inf/inf
-        limited = worst > ONE  # ⇔ s = 1/max(worst, 1) < 1 (NaN: neither)
+        # ‖q̇‖/Δ alone where it decides (Δ below every v_i, q̇ without NaN: inf/inf is NaN, so checked too)
+        velocity = None if self._norm_decides and math.isfinite(squares) else self.velocity
+        over = worst(rows.qdot, self._delta, velocity)
+        limited = over > ONE  # ⇔ s = 1/max(over, 1) < 1 (NaN: neither)
         if rows.solved_rows < count:
             limited &= rows.solved
         scaled = np.count_nonzero(limited)
         if scaled == count:
-            rows.scale = scale = ONE / worst
+            rows.scale = scale = settled(rows.qdot, ONE / over, self._delta, velocity)
         else:
-            scale = ONE / np.maximum(worst, ONE)
+            scale = ONE / np.maximum(over, ONE)
             if rows.solved_rows < count:
                 scale = np.where(rows.solved, scale, ONE)
+            if scaled:  # exact on the limited rows (a stop row is not scaled, even an ulp)
+                scale[limited] = settled(rows.qdot[limited], scale[limited], self._delta, velocity)
             rows.scale = scale
             if scaled:  # only the limited rows: a NaN row's s is NaN, and is not applied alone either
                 scale = np.where(limited, scale, ONE)

@@ -29,7 +29,9 @@ multiplies by (√eig(JJᵀ) is good only to ~1e-8·σ_1 near a singularity, and
 root aims at (1 − 1e-6)·Δ; the cross terms (Jᵀu_i)·(Jᵀu_j) ≈ 1e-16·σ_1² are far below that margin — except along
 a direction an exactly singular J has lost, where Jᵀu_i is itself rounding (~ε_mach·σ_1) and a twist along it
 (‖Ẋ‖ = 1e6, Δ = 1e-3) broke the bound by 29 %: the rule returns Δ as its :attr:`RuleOutput.bound`, and the
-resolver scales q̇ by min(1, Δ/‖q̇‖) (reported in the scale), so ‖q̇*‖ ≤ Δ holds by construction.
+resolver scales q̇ by min(1, Δ/‖q̇‖) (reported in the scale; :mod:`~gdls_ik.resolvers.speed_bound`, which
+also takes that factor down an ulp or so where the rounded product would still exceed Δ), so ‖q̇*‖ ≤ Δ holds by
+construction, to the last bit.
 
 ``adaptive_epsilon_min``: 1e-3 (default) gives the pure law — the least damping that meets Δ, every cycle;
 the tuned ε (with ``adaptive_ratio`` = the tuned λ_max/ε) gives the *hybrid*: the tuned G-DLS wherever it meets
