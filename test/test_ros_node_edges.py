@@ -202,3 +202,55 @@ def test_a_description_listener_that_cannot_start_fails_the_configure_with_its_r
     assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
     assert isinstance(node._transition_error, OSError) and node._descriptions is None
     assert closed == [True]
+
+
+def test_a_flood_of_refused_descriptions_is_said_once_a_second_and_one_equal_to_the_model_is_nothing_new(ros, clock):
+    """Anyone can publish robot_description: a refusal every cycle was an ERROR line every cycle (~0.2 ms of rclpy
+    logging each, 10× the cycle), and the same description published again reconfigured the model and said so
+    every time. Now: one line a WARN_EVERY (with the count held back), and the model in use is left alone."""
+    from gdls_ik.kinematics import load_robot
+    from gdls_ik.ros.inputs import WARN_EVERY
+
+    node = ros.add(IkNode(overrides={"robot": "topic", "recording.enabled": False}, **ros.kwargs()))
+    node.own_the_clock()
+    assert node._descriptions is not None
+    lines: list[str] = []
+    logger = node.get_logger()
+    node.get_logger = lambda: type("Log", (), {"error": lines.append, "info": lines.append, "warning": logger.warning})()
+    started = time.monotonic()
+    for k in range(1000):
+        node._descriptions.loader._ready = f"unknown robot {k}"  # as the worker hands a refusal over
+        clock.now += 0.001
+        node._run_cycle(clock.now)
+    elapsed = time.monotonic() - started
+    assert 1 <= len(lines) <= 2 + elapsed / WARN_EVERY, lines[:5]
+    robot = load_robot("irb2000")
+    node._descriptions.loader._ready = (robot, robot.to_yaml())
+    node._run_cycle(clock.now)
+    assert node.controller is not None
+    used: list[object] = []
+    node.controller.use_robot = used.append  # type: ignore[method-assign]
+    for _ in range(50):
+        again = load_robot("irb2000")
+        node._descriptions.loader._ready = (again, again.to_yaml())
+        node._run_cycle(clock.now)
+    assert used == [] and node.robot is robot
+
+
+def test_a_description_that_is_no_urdf_is_refused_not_read_as_a_robot_name_or_a_path(tmp_path):
+    """``"ur5e"`` on the topic was taken as the built-in UR5e (on a UR10 driver: same joint names, the wrong
+    Jacobian), and a path as the file it names, read whole whatever its size."""
+    from std_msgs.msg import String
+
+    from gdls_ik.exceptions import GdlsIkError
+    from gdls_ik.ros.inputs import robot_from_description
+    from gdls_ik.ros.runtime import robot_from_parameters
+
+    big = tmp_path / "model.yaml"
+    big.write_text("x" * 1000)
+    for text in ("ur5e", str(big), "name: arm\njoints: []\n"):
+        with pytest.raises(GdlsIkError, match="no URDF"):
+            robot_from_description(serialize_message(String(data=text)), "base_link", "tool0")
+        values = {"robot_description": text, "base_link": "base_link", "tip_link": "tool0", "robot": ""}
+        with pytest.raises(GdlsIkError, match="no URDF"):
+            robot_from_parameters(values)

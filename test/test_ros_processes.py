@@ -453,3 +453,23 @@ def test_truncated_joint_states_get_one_throttled_reason_and_no_fast_cdr_line_ea
     assert "sequence size exceeds" not in output
     warnings = [line for line in output.splitlines() if "rejected joint state" in line]
     assert 1 <= len(warnings) < sent / 10, (len(warnings), sent)  # a reason, throttled (not one per message)
+
+
+def test_the_demo_links_latest_mcap_but_never_removes_a_recording_of_that_name(tmp_path):
+    """A run recording with ``recording.file: latest.mcap`` (its writer holding the file) was unlinked by the demo
+    to make its link: a recording belongs to the process that writes it."""
+    from gdls_ik.recording.file_writer import RecordingFile
+    from gdls_ik.ros.demo import _link_latest
+
+    first, second = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    first.write_bytes(b"x")
+    second.write_bytes(b"y")
+    assert _link_latest(first) == f"also {tmp_path / 'latest.mcap'}"
+    assert _link_latest(second).startswith("also ") and (tmp_path / "latest.mcap").resolve() == second
+    (tmp_path / "latest.mcap").unlink()
+    other = RecordingFile(tmp_path / "latest.mcap")  # another process's run, being written
+    try:
+        note = _link_latest(second)
+        assert "left alone" in note and (tmp_path / "latest.mcap").is_file() and not (tmp_path / "latest.mcap").is_symlink()
+    finally:
+        other.close()

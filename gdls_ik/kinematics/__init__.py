@@ -5,6 +5,6 @@ configuration or a batch (its halves in two threads), run in the kernel (:mod:`g
 :mod:`gdls_ik.exceptions`, :mod:`gdls_ik.paths`, :mod:`gdls_ik.batching` and :mod:`gdls_ik.native`.
 """
 
-from gdls_ik.kinematics.robot import Robot, builtin_robots, load_robot
+from gdls_ik.kinematics.robot import Robot, builtin_robots, load_robot, robot_from_urdf
 
-__all__ = ["Robot", "builtin_robots", "load_robot"]
+__all__ = ["Robot", "builtin_robots", "load_robot", "robot_from_urdf"]

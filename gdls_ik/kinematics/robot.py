@@ -207,6 +207,19 @@ def _from_urdf_text(text: str, base_link: str | None, tip_link: str | None, sour
     )
 
 
+def robot_from_urdf(text: str, base_link: str | None, tip_link: str | None, source: str = "URDF text") -> Robot:
+    """The robot of URDF ``text`` only (a ``robot_description``: never taken as a robot name, a path or model
+    YAML, which :func:`load_robot` would read — a file the sender names, of any size).
+
+    Raises:
+        RobotModelError: text that is no XML, or a URDF refused (see :func:`load_robot`).
+    """
+    if not text.lstrip().startswith("<"):
+        shown = text.strip()[:60]
+        raise RobotModelError(f"{source} is no URDF (a URDF is XML, starting with '<'): {shown!r}")
+    return _from_urdf_text(text, base_link, tip_link, source)
+
+
 def load_robot(spec: str | Path, base_link: str | None = None, tip_link: str | None = None) -> Robot:
     """Load a robot: a built-in name, a ``.yaml``/``.urdf`` path, URDF text, or model YAML text.
 

@@ -117,6 +117,7 @@ class DemoResult:
     log: Path | None = None
     parameter_source: str = ""
     problems: list[str] = field(default_factory=list)
+    latest: str = ""  # the latest.mcap link to the recording, or why there is none
 
     @property
     def ok(self) -> bool:
@@ -213,7 +214,7 @@ def run_demo(
         if code != 0:
             result.problems.append(f"{node} exited with {code}")
     if recording.is_file():
-        _link_latest(recording)
+        result.latest = _link_latest(recording)
         try:
             result.review = review_recording(recording)
         except RecordingError as error:  # e.g. ik_node died before its first chunk
@@ -229,15 +230,20 @@ def relative(text: str) -> str:
     return text.replace(str(Path.cwd()) + os.sep, "")
 
 
-def _link_latest(recording: Path) -> None:
-    """``<folder>/latest.mcap`` → the newest recording, for steps that run after the demo."""
+def _link_latest(recording: Path) -> str:
+    """``<folder>/latest.mcap`` → the newest recording, for steps that run after the demo; what the summary
+    says of it. A file of that name that is no link is a recording (``recording.file: latest.mcap``, maybe
+    being written by its process): it is never removed."""
     latest = recording.parent / "latest.mcap"
+    if latest.exists() and not latest.is_symlink():
+        return f"{latest} is a recording, not the demo's link: left alone"
     try:
-        if latest.is_symlink() or latest.exists():
+        if latest.is_symlink():
             latest.unlink()
         latest.symlink_to(recording.name)
-    except OSError:
-        pass
+    except OSError as error:
+        return f"no link {latest}: {error}"
+    return f"also {latest}"
 
 
 def format_summary(result: DemoResult) -> str:
@@ -246,7 +252,7 @@ def format_summary(result: DemoResult) -> str:
         return "no summary: " + "; ".join(result.problems)
     size = result.recording.stat().st_size / 1e6
     lines = [
-        f"recording: {result.recording} ({size:.2f} MB; also {result.recording.parent / 'latest.mcap'})",
+        f"recording: {result.recording} ({size:.2f} MB; {result.latest})",
         run_table(result.review.analyses[0]),
     ]
     if result.problems:

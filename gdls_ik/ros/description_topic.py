@@ -2,7 +2,11 @@
 ``robot_description_topic``, received by a listener process (:mod:`gdls_ik.ros.description_listener`: a huge
 description never enters the node's process), parsed by the worker process of
 :class:`gdls_ik.ros.inputs.DescriptionLoader` (off the control thread) and taken by a cycle
-(:meth:`DescriptionTopic.take`)."""
+(:meth:`DescriptionTopic.take`).
+
+Anyone on the graph can publish the topic: what the node says about a description (refused, or taken as the
+newer model) goes through one throttle (:meth:`DescriptionTopic.say`: a line a ``WARN_EVERY`` at most, with
+the count of those held back), so a flood of descriptions costs the cycle a clock reading each, not a log call."""
 
 from __future__ import annotations
 
@@ -11,7 +15,8 @@ from typing import Any
 from rclpy.node import Node
 
 from gdls_ik.ros.description_listener import DescriptionListener
-from gdls_ik.ros.inputs import DescriptionLoader, Loaded
+from gdls_ik.ros.inputs import WARN_EVERY, DescriptionLoader, Loaded
+from gdls_ik.ros.runtime import Gate
 
 
 class DescriptionTopic:
@@ -21,6 +26,7 @@ class DescriptionTopic:
         self.loader = DescriptionLoader(values["base_link"] or None, values["tip_link"] or None)
         self.topic = node.resolve_topic_name(str(values["robot_description_topic"]))
         self._node = node
+        self._gate = Gate(WARN_EVERY)
         try:
             self.listener = DescriptionListener(
                 self.topic,
@@ -42,7 +48,14 @@ class DescriptionTopic:
             self._refused(refused)
 
     def _refused(self, reason: str) -> None:
-        self._node.get_logger().error(f"robot_description not used: {reason}")
+        self.say(f"robot_description not used: {reason}")
+
+    def say(self, text: str, error: bool = True) -> None:
+        """``text`` logged (an error, else info) unless a line about a description went out within
+        ``WARN_EVERY``; from the listener's thread or the cycle's."""
+        if self._gate.open():
+            logger = self._node.get_logger()
+            (logger.error if error else logger.info)(text + self._gate.suppressed_note())
 
     def take(self) -> Loaded | None:
         """A description the worker has parsed (a model, or why not), if one is ready."""

@@ -85,6 +85,7 @@ class IkNode(ManagedNode):
         # other link of the chain (the robot model's links, gdls_ik.control.command).
         self.base_frame, self.tool_frame = twist_frames(values)
         self.robot: Robot | None = None  # until the model is known (robot: topic waits for robot_description)
+        self._robot_yaml = ""  # robot: topic: the model YAML of the description in use
         self.controller: IkController | None = None
         self._commands: CommandOutputs | None = None  # with the model
         self.executor_kind = values["executor"]
@@ -162,7 +163,7 @@ class IkNode(ManagedNode):
         self._descriptions = None
         if self._commands is not None:
             self._commands.close()
-        self.robot, self.controller, self._commands = None, None, None
+        self.robot, self.controller, self._commands, self._robot_yaml = None, None, None, ""
         self.recording.reset()
         return TransitionCallbackReturn.SUCCESS
 
@@ -215,28 +216,35 @@ class IkNode(ManagedNode):
 
     def _take_description(self, loaded: Loaded) -> None:
         """On the control thread, a parsed description: the first one starts control; a newer one replaces the
-        model only if its joints are the same (a changed arm under a running node is refused, said each time)."""
+        model only if its joints are the same (a changed arm under a running node is refused), and is nothing
+        new if its model is the one in use (a latched description published again). What is said about it is
+        throttled (:meth:`DescriptionTopic.say`)."""
+        assert self._descriptions is not None
+        say = self._descriptions.say
         if isinstance(loaded, str):
-            self.get_logger().error(f"robot_description not used: {loaded}")
+            say(f"robot_description not used: {loaded}")
             return
         robot, robot_yaml = loaded
         if self.robot is None:
             try:
                 self._start_model(robot, robot_yaml)
+                self._robot_yaml = robot_yaml
             except GdlsIkError as error:
-                self.get_logger().error(f"robot_description not used: {error}")
+                say(f"robot_description not used: {error}")
+        elif robot_yaml == self._robot_yaml:
+            return
         elif robot.joint_names == self.robot.joint_names:
             assert self.controller is not None and self._commands is not None
             try:
                 self.controller.use_robot(robot)  # the loop state carries on: no step to zero while moving
             except GdlsIkError as error:
-                self.get_logger().error(f"newer robot_description not used: {error}")
+                say(f"newer robot_description not used: {error}")
                 return
-            self.robot = robot
+            self.robot, self._robot_yaml = robot, robot_yaml
             self._commands.use(robot)
-            self.get_logger().info(f"newer robot_description taken: {robot.name}, same joints (the recording keeps the first)")
+            say(f"newer robot_description taken: {robot.name}, same joints (the recording keeps the first)", error=False)
         else:
-            self.get_logger().error(
+            say(
                 f"newer robot_description refused: its joints {list(robot.joint_names)} differ from "
                 f"{list(self.robot.joint_names)}; restart ik_node for another arm"
             )

@@ -44,7 +44,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 
 from gdls_ik.control.controller import IkController
 from gdls_ik.exceptions import GdlsIkError, InvalidInputError
-from gdls_ik.kinematics import Robot, load_robot
+from gdls_ik.kinematics import Robot, robot_from_urdf
 from gdls_ik.kinematics.urdf import MAX_URDF_BYTES
 from gdls_ik.messages.cdr import JointStateDecoder, decode_pose_stamped, decode_string, decode_twist, decode_twist_stamped
 from gdls_ik.ros.runtime import Gate
@@ -218,14 +218,14 @@ def robot_from_description(data: bytes, base_link: str | None, tip_link: str | N
     a recording's metadata holds: ~0.1 s of Python for a UR5e, done here too), what the worker runs.
 
     Raises:
-        GdlsIkError: bytes that are no String, or a URDF refused (too large, too many links, not a controllable
-            model: :func:`gdls_ik.kinematics.urdf.urdf_chain`).
+        GdlsIkError: bytes that are no String, text that is no URDF (a robot name or a path is not read), or a
+            URDF refused (too large, too many links, not a controllable model: :func:`gdls_ik.kinematics.urdf.urdf_chain`).
     """
     try:
         text = decode_string(data, MAX_DESCRIPTION_BYTES)
     except ValueError as error:
         raise GdlsIkError(f"not a robot description: {error}") from None
-    robot = load_robot(text, base_link, tip_link)
+    robot = robot_from_urdf(text, base_link, tip_link, "the description")
     return robot, robot.to_yaml()
 
 

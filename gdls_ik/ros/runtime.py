@@ -24,7 +24,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import ok, try_shutdown
 
 from gdls_ik.exceptions import GdlsIkError, RobotModelError
-from gdls_ik.kinematics import Robot, load_robot
+from gdls_ik.kinematics import Robot, load_robot, robot_from_urdf
 from gdls_ik.native._exit_after import Watchdog
 from gdls_ik.ros.processes import DUMP_SIGNAL
 from gdls_ik.schema import Parameter, Section, default_schema
@@ -131,7 +131,8 @@ def robot_from_parameters(values: dict[str, Any]) -> Robot | None:
     """The model the ``robot``, ``robot_description``, ``base_link`` and ``tip_link`` parameters (the schema's
     ``robot_model`` group) name; None for ``robot: topic`` (a node that takes the model from a topic)."""
     if values["robot_description"]:
-        return load_robot(values["robot_description"], values["base_link"] or None, values["tip_link"] or None)
+        base, tip = values["base_link"] or None, values["tip_link"] or None
+        return robot_from_urdf(values["robot_description"], base, tip, "robot_description")
     if not values["robot"]:
         topic = "robot_description_topic" in values  # ik_node's: the usual choice on a real arm
         usual = "on a real arm set robot: topic (the URDF from robot_description_topic); else " if topic else ""
