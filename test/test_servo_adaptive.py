@@ -353,3 +353,24 @@ def test_servo_and_sweep_tables_come_from_one_command_each(tmp_path):
     sweep = (tmp_path / "sweep.md").read_text()
     assert sweep.count("| ur5e_zero_jog |") == 5 and "| adaptive |" in sweep
     assert "for the adaptive rows, at most: 0.00 s" in sweep  # the law never needs the node's clip
+
+
+def test_a_configuration_alone_gets_the_epsilon_it_gets_in_a_batch():
+    """One root finder for one configuration and for batches (the single path was a second copy of the Newton
+    iteration, 2e-9 apart from the batch's): each row's ε is the same alone or in a batch, to the bit."""
+    robot = load_robot("irb2000")
+    rng = np.random.default_rng(31)
+    q = rng.uniform(-1.0, 1.0, (60, 6))
+    q[:20, 4] = 1e-6 * rng.normal(size=20)  # near the wrist singularity: the root is iterated for
+    jac = robot.jacobian(q)
+    twists = rng.normal(size=(60, 6)) * 10.0 ** rng.uniform(-2, 1, (60, 1))
+    batch = Resolver("gdls_adaptive", max_joint_velocity=0.6)
+    batch.step(jac, twists, 0.01)
+    iterated = 0
+    for k in range(60):
+        alone = Resolver("gdls_adaptive", max_joint_velocity=0.6)
+        alone.step(jac[k], twists[k], 0.01)
+        assert alone.state is not None and batch.state is not None
+        assert alone.state[0] == batch.state[k], k
+        iterated += alone.state[0] > 1e-3
+    assert iterated >= 10

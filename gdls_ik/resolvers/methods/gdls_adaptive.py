@@ -42,7 +42,10 @@ near-singular crossing the least damping per cycle is not the least error over t
 
 Cost: one evaluation of Σ g_i² b_i² (λ_i from the kernel's gdls law, :func:`~gdls_ik.resolvers.methods.method.gaussian`)
 when the decayed ε already meets Δ — most cycles — else a safeguarded Newton iteration in ln ε (2–5
-evaluations, warm: bracketed by the decayed ε); the batch vectorises the same iteration over the rows that need it.
+evaluations, warm: bracketed by the decayed ε), vectorised over the rows that need it (one configuration is a
+batch of one: :func:`adapted_epsilon` is the one implementation of the root, for the node and the batches alike).
+The iteration is ours because scipy's root finders do not do this one: ``newton`` on arrays keeps no bracket
+(it can leave the feasible side, which the guarantee needs), ``brentq`` takes one row at a time.
 """
 
 from __future__ import annotations
@@ -53,6 +56,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from gdls_ik.resolvers.methods.method import Array, Method, MethodParameters, Number, RuleInput, RuleOutput, gaussian
 
@@ -84,14 +88,8 @@ def peak_gain(ratio: float) -> float:
     values = xs / (xs * xs + a * a * np.exp(-2.0 * xs * xs))
     i = int(np.argmax(values))
     lo, hi = float(xs[max(i - 1, 0)]), float(xs[min(i + 1, len(xs) - 1)])
-    golden = (math.sqrt(5.0) - 1.0) / 2.0
-    for _ in range(80):  # golden section on the grid's bracket
-        c, d = hi - golden * (hi - lo), lo + golden * (hi - lo)
-        if gain(c) > gain(d):
-            hi = d
-        else:
-            lo = c
-    return max(gain(0.5 * (lo + hi)), float(values[i])) * (1.0 + 1e-9)
+    peak = minimize_scalar(lambda x: -gain(x), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12 * hi})
+    return max(-float(peak.fun), float(values[i])) * (1.0 + 1e-9)
 
 
 def speed_squared(epsilon: Array | float, sigma: Array, weights: Array, ratio: Array | float) -> tuple[Array, Array]:
@@ -108,49 +106,11 @@ def speed_squared(epsilon: Array | float, sigma: Array, weights: Array, ratio: A
     return term.sum(axis=-1), slope.sum(axis=-1)
 
 
-def _speed_scalar(epsilon: float, sigma: Array, weights: Array, ratio: float) -> tuple[float, float]:
-    total, slope = speed_squared(epsilon, sigma, weights, ratio)
-    return float(total), float(slope)
-
-
-def epsilon_scalar(sigma: Array, weights: Array, ratio: float, limit: float, lower: float) -> float:
-    """ε = max(ε*, ``lower``) for one configuration, plain floats (the node's hot path).
-
-    ``sigma`` c_i and ``weights`` b_i² ``(m,)``; ``limit`` = TARGET·Δ; ``lower`` the decayed ε or ε_min. The
-    returned ε meets the limit (the feasible end of the bracket).
-    """
-    keep = (sigma > 0.0) & (weights > 0.0)
-    sigma, weights = sigma[keep], weights[keep]
-    target = limit * limit
-    total, slope = _speed_scalar(lower, sigma, weights, ratio)
-    if total <= target:
-        return lower
-    t_lo = t = math.log(lower)
-    upper = max(peak_gain(ratio) * math.sqrt(float(weights.sum())) / limit * (1.0 + 1e-9), lower)
-    t_hi = math.log(upper)
-    log_target = math.log(target)
-    for _ in range(_ITERATIONS):
-        phi = math.log(total) - log_target if total > 0.0 else -math.inf
-        if phi <= 0.0:
-            t_hi = t
-            if phi > -_CLOSE:
-                break
-        else:
-            t_lo = t
-        if t_hi - t_lo < 1e-12:
-            break
-        # Newton on ln Σ − ln target in t = ln ε; aimed a little past the root so that it lands feasible
-        step = -phi * total / slope * (1.0 + 1e-3) if slope < 0.0 and phi != -math.inf else 0.0
-        t_new = t + step
-        if not t_lo < t_new < t_hi:
-            t_new = 0.5 * (t_lo + t_hi)
-        t = t_new
-        total, slope = _speed_scalar(math.exp(t), sigma, weights, ratio)
-    return math.exp(t_hi)
-
-
-def epsilon_batch(sigma: Array, weights: Array, ratio: Array | float, limit: Array | float, lower: Array) -> Array:
-    """:func:`epsilon_scalar` for a batch: σ, b² ``(N, m)``; ratio, limit ``(N, 1)`` or scalars; lower ``(N,)``."""
+def adapted_epsilon(sigma: Array, weights: Array, ratio: Array | float, limit: Array | float, lower: Array) -> Array:
+    """ε = max(ε*, ``lower``) per row: σ (c_i) and b² ``(N, m)``; ratio a and ``limit`` = TARGET·Δ ``(N, 1)``
+    or scalars; ``lower`` ``(N,)`` the decayed ε or ε_min. One configuration is a batch of one (each row
+    iterates on its own: a row gives the same ε alone or in any batch). The returned ε meets the limit (the
+    feasible end of each row's bracket)."""
     ratio_rows = np.broadcast_to(np.reshape(ratio, (-1, 1)) if np.ndim(ratio) else ratio, (len(sigma), 1))
     limit_rows = np.broadcast_to(np.reshape(limit, (-1,)) if np.ndim(limit) else limit, (len(sigma),))
     target = limit_rows * limit_rows
@@ -202,11 +162,11 @@ def rule(inputs: RuleInput, p: Mapping[str, Any], state: Array | None, dt: float
         lower = np.maximum(lower, state * decay)
     bound = p["max_joint_velocity"]
     if single:
-        epsilon = np.array([epsilon_scalar(sigma, weights, float(ratio), float(limit), float(lower[0]))])
+        epsilon = adapted_epsilon(sigma[None], weights[None], float(ratio), float(limit), lower)
         lam = gaussian(sigma, float(ratio) * epsilon[0], epsilon[0])
         bound = float(bound)
     else:
-        epsilon = epsilon_batch(sigma, weights, ratio, limit, lower)
+        epsilon = adapted_epsilon(sigma, weights, ratio, limit, lower)
         lam = gaussian(sigma, np.reshape(ratio, (-1,)) * epsilon, epsilon)
         bound = np.reshape(bound, (-1,)) if np.ndim(bound) else bound
     return RuleOutput(sigma, lam, 1.0, epsilon, bound)
