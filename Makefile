@@ -26,12 +26,13 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml pyproject.toml $(wildc
 native: venv
 	$(BIN)/python setup.py --quiet build_ext --inplace
 
-# The kernel built with AddressSanitizer + UBSan into build/sanitize (not the package's own build), then a fuzz of
-# every entry point (test/fuzz_kernel.py) run against it; any finding exits non-zero.
+# The compiled modules (the kernel, the exit watchdog) built with AddressSanitizer + UBSan (and float-cast-overflow,
+# which -fsanitize=undefined leaves out in GCC) into build/sanitize (not the package's own build), then a fuzz of
+# every entry point of both (test/fuzz_kernel.py) run against them; any finding exits non-zero.
 SANITIZE := build/sanitize
 sanitize: venv
 	rm -rf $(SANITIZE) && mkdir -p $(SANITIZE)
-	GDLS_IK_EXTRA_FLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g" \
+	GDLS_IK_EXTRA_FLAGS="-fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer -g" \
 		$(BIN)/python setup.py --quiet build_ext --build-lib $(SANITIZE)/lib --build-temp $(SANITIZE)/temp
 	LD_PRELOAD="$$(gcc -print-file-name=libasan.so) $$(gcc -print-file-name=libubsan.so)" \
 	ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \

@@ -8,6 +8,7 @@ separated) adds compile and link flags: ``make sanitize`` builds with AddressSan
 """
 
 import os
+import shutil
 import sys
 import sysconfig
 from pathlib import Path
@@ -42,8 +43,21 @@ def eigen_include() -> str:
     )
 
 
+def check_compiler() -> None:
+    """The C and C++ compilers setuptools will call (``CC``, ``CXX``, else Python's own) are there: without one
+    the build would fail later with setuptools' bare ``command 'g++' failed``."""
+    for variable in ("CC", "CXX"):
+        command = (os.environ.get(variable) or sysconfig.get_config_var(variable) or "").split()
+        if command and shutil.which(command[0]) is None:
+            raise SystemExit(
+                f"gdls_ik: the compiled kernel needs a C++17 compiler, and {variable} = {command[0]!r} was not found: "
+                "install one (Debian/Ubuntu: `apt install g++`, as the ROS 2 install needs it too) or set CC and CXX"
+            )
+
+
 def kernel_extension() -> list[object]:
     """The kernel, C++17, -O3 (no -ffast-math: the rcond guard and the laws' NaN handling need IEEE arithmetic)."""
+    check_compiler()
     try:
         from pybind11.setup_helpers import Pybind11Extension
     except ImportError:

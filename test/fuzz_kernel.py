@@ -1,5 +1,6 @@
-"""Fuzz every entry point of the compiled kernel (gdls_ik.native._kernel): `make sanitize` runs it against a build
-with AddressSanitizer + UBSan, where any memory error or undefined behaviour aborts the process (non-zero exit).
+"""Fuzz every entry point of the compiled modules (gdls_ik.native._kernel, and _exit_after's Watchdog): `make
+sanitize` runs it against a build with AddressSanitizer + UBSan, where any memory error or undefined behaviour
+aborts the process (non-zero exit).
 
 Inputs: random shapes (right, wrong, empty, 0-d, huge n), dtypes (float32, int, bool, complex, object, str),
 layouts (Fortran order, negative and zero strides, misaligned views from ``np.frombuffer`` at odd offsets, read-only
@@ -16,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import importlib.util
+import math
 import sys
 import threading
 import time
@@ -30,15 +33,13 @@ LAWS = range(-1, 7)  # 0..5 are laws; -1 and 6 must be refused
 SCOPES = range(-1, 4)
 
 
-def load(folder: str | None) -> ModuleType:
+def load(folder: str | None, name: str = "_kernel") -> ModuleType:
     if folder is None:
-        from gdls_ik.native import _kernel
-
-        return _kernel
-    found = sorted(Path(folder).rglob("_kernel*.so"))
+        return importlib.import_module(f"gdls_ik.native.{name}")
+    found = sorted(Path(folder).rglob(f"{name}*.so"))
     if not found:
-        raise SystemExit(f"no _kernel*.so under {folder}")
-    spec = importlib.util.spec_from_file_location("_kernel", found[0])
+        raise SystemExit(f"no {name}*.so under {folder}")
+    spec = importlib.util.spec_from_file_location(name, found[0])
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -211,6 +212,38 @@ def threaded(kernel: ModuleType, seconds: float) -> list[str]:
     return findings
 
 
+def watchdogs(module: ModuleType, count: int, seed: int) -> tuple[int, list[str]]:
+    """Watchdog(seconds, code, message) with every kind of delay, code and message: a delay outside [0, 1e6]
+    (NaN, ±inf, 1e300, -0.0 is in) and a wrong type are refused; one taken is at least 1000 s here and cancelled
+    at once (its thread sleeps on, detached, and ends with the process)."""
+    rng = np.random.default_rng(seed)
+    delays = [math.nan, math.inf, -math.inf, 1e300, -1e300, -1.0, -5e-324, 1e6 + 1.0, 9.3e9, 1.8e19, 1e6, 1e3, 5e5]
+    codes: list[Any] = [0, 7, -1, 2**31 - 1, -(2**31), 2**31, 2**63, 1.5, "7", None]
+    messages: list[Any] = ["", "stopped\n", "x" * 100_000, "\x00\ud7ff", b"bytes", None, 3]
+    findings: list[str] = []
+    refused = 0
+    for _ in range(count):
+        seconds: Any = delays[rng.integers(len(delays))] if rng.random() < 0.7 else float(10.0 ** rng.uniform(-3, 12))
+        if rng.random() < 0.05:
+            seconds = str(seconds)
+        code, message = codes[rng.integers(len(codes))], messages[rng.integers(len(messages))]
+        valid = isinstance(seconds, float) and 0.0 <= seconds <= 1e6
+        if valid and seconds < 1e3:  # would end this process: not fuzzed here (test/test_exit_watchdog.py)
+            continue
+        try:
+            module.Watchdog(seconds, code, message).cancel()
+        except (ValueError, TypeError):
+            refused += 1
+            if valid and isinstance(code, int) and -(2**31) <= code < 2**31 and isinstance(message, str):
+                findings.append(f"Watchdog({seconds!r}, {code!r}, …) refused a valid call")
+        except Exception as error:  # noqa: BLE001
+            findings.append(f"Watchdog({seconds!r}, {code!r}, …): {type(error).__name__}: {error}")
+        else:
+            if not valid:
+                findings.append(f"Watchdog({seconds!r}, …) taken")
+    return refused, findings
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--kernel", help="a folder holding a build of _kernel*.so (default: the installed one)")
@@ -227,8 +260,13 @@ def main(argv: list[str] | None = None) -> int:
     while time.monotonic() - start < args.seconds:
         fuzz.one()
     findings = fuzz.findings + threaded(kernel, args.threads_seconds)
+    refused, watchdog_findings = watchdogs(load(args.kernel, "_exit_after"), 3000, args.seed)
+    findings += watchdog_findings
     elapsed = time.monotonic() - start
-    print(f"{fuzz.calls} calls ({fuzz.refused} refused) + threads, {elapsed:.1f} s: {len(findings)} findings")
+    print(
+        f"{fuzz.calls} calls ({fuzz.refused} refused) + threads + 3000 watchdogs ({refused} refused), "
+        f"{elapsed:.1f} s: {len(findings)} findings"
+    )
     for line in sorted(set(findings))[:30]:
         print("  " + line)
     return 1 if findings else 0

@@ -1,5 +1,6 @@
 class Watchdog:
-    """Ends the process with ``code`` after ``seconds`` (``message`` on stderr first), from a thread without the GIL."""
+    """Ends the process with ``code`` after ``seconds`` (``message`` on stderr first), from a thread without the GIL;
+    ValueError for ``seconds`` outside [0, 1e6] or NaN."""
 
     def __init__(self, seconds: float, code: int, message: str = "") -> None: ...
     def cancel(self) -> None: ...

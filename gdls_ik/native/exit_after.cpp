@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -15,10 +16,19 @@ namespace py = pybind11;
 
 namespace {
 
+// The longest delay taken (s): sleep_for converts the duration to the clock's integer nanoseconds, which
+// overflows (undefined behaviour; seen to end the process at once) from ~9.2e9 s, and NaN converts to nothing.
+constexpr double kMaxSeconds = 1e6;
+
 // Cancelled before its time: the thread wakes, sees the flag and ends without touching the process.
 class Watchdog {
    public:
     Watchdog(double seconds, int code, std::string message) : cancelled_(std::make_shared<std::atomic<bool>>(false)) {
+        if (!(seconds >= 0.0 && seconds <= kMaxSeconds)) {  // also NaN
+            char shown[32];
+            std::snprintf(shown, sizeof shown, "%g", seconds);
+            throw py::value_error(std::string("seconds must be within [0, 1e6], got ") + shown);
+        }
         std::thread([seconds, code, message = std::move(message), cancelled = cancelled_] {
             std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
             if (cancelled->load()) return;
