@@ -121,6 +121,7 @@ def test_damped_solve_equals_the_textbook_formula_within_its_conditioning(method
     64·ε_mach·σ_1²/σ_i, λ through the law at those σ, and J q̇ + ė_x = Ẋ (eq. 8) to 64·ε_mach·(‖Ẋ‖ + σ_1‖q̇‖)."""
     r = Resolver(method, **params)
     worst = 0.0
+    checked = informative = 0  # informative: a bound below ‖q̇‖/2, which q̇ = 0 would break
     for sigma in spectra(rng):
         jac = jacobian_with(sigma, n, rng)
         xdot = rng.normal(size=6)
@@ -136,11 +137,16 @@ def test_damped_solve_equals_the_textbook_formula_within_its_conditioning(method
         error = np.linalg.norm(sol.qdot - ref_q)
         worst = max(worst, error / tol)
         assert error <= tol, (sigma, error, tol)
+        checked += 1
+        informative += tol < 0.5 * np.linalg.norm(ref_q)
         assert np.all(np.abs(sol.sigma - ref_s) <= 64 * oracles.EPS * ref_s[0] ** 2 / np.maximum(ref_s, 1e-300) + 1e-300)
         np.testing.assert_allclose(sol.damping, oracles.damping(method, sol.sigma, params), rtol=1e-14, atol=1e-300)
         residual = np.linalg.norm(jac @ sol.qdot + sol.cartesian_error - xdot)
         assert residual <= 64 * oracles.EPS * (np.linalg.norm(xdot) + ref_s[0] * np.linalg.norm(sol.qdot))
     assert worst > 0.0
+    # cdls `smallest` near σ_5 ≈ σ_6 has no defined U_6, and its bound says so (≥ ‖q̇‖ in ~a third of these
+    # spectra): the rest must still be cases the bound could fail
+    assert informative >= 0.5 * checked, (informative, checked)
 
 
 @pytest.mark.parametrize(("method", "params"), LAWS, ids=LAW_IDS)
