@@ -23,6 +23,7 @@ from gdls_ik.messages.cdr import (
     decode_string,
     decode_twist,
     decode_twist_stamped,
+    encode_string,
 )
 from gdls_ik.ros.conversions import twist_message
 
@@ -217,6 +218,7 @@ def test_garbage_in_either_byte_order_is_refused_or_decoded_as_rclpy_decodes_it(
 def test_strings_decode_as_rclpy_decodes_them_and_oversized_ones_are_refused_first():
     for text in ("", "<robot/>", "ü" * 100):
         data = serialize_message(String(data=text))
+        assert encode_string(text) == data  # the encoder gives rclpy's bytes
         assert decode_string(data, 1 << 20) == text
         for cut in range(len(data)):
             with pytest.raises(MalformedMessageError):

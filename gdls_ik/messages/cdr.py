@@ -154,6 +154,13 @@ def decode_pose_stamped(data: bytes) -> tuple[tuple[float, float, float], tuple[
     return (x, y, z), (qx, qy, qz, qw), frame
 
 
+def encode_string(text: str) -> bytes:
+    """``std_msgs/msg/String(data=text)`` serialized as rclpy would (little-endian: header, u32 length with the
+    NUL, the UTF-8 bytes, the NUL)."""
+    data = text.encode()
+    return LITTLE_ENDIAN + struct.pack("<I", len(data) + 1) + data + b"\x00"
+
+
 def decode_string(data: bytes, max_bytes: int) -> str:
     """The text of a serialized std_msgs/String of at most ``max_bytes`` (checked before anything is decoded).
 

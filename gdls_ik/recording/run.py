@@ -37,14 +37,13 @@ from __future__ import annotations
 import glob
 import json
 import os
-import struct
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from gdls_ik.messages.cdr import header_stamp_ns
+from gdls_ik.messages.cdr import encode_string, header_stamp_ns
 from gdls_ik.recording.file_writer import MESSAGE_OVERHEAD, RecordingFile, is_locked
 from gdls_ik.recording.format import EXTENSION, FORMAT_VERSION, REFUSED_TYPE, split_file_name
 
@@ -90,12 +89,6 @@ class Health:
         if not self.ok:
             return f"failed: {self.reason}"
         return f"ok, {self.dropped} message(s) dropped" if self.dropped else "ok"
-
-
-def string_cdr(text: str) -> bytes:
-    """``std_msgs/msg/String(data=text)`` serialized (CDR little-endian: header, u32 length with the NUL, bytes)."""
-    data = text.encode()
-    return b"\x00\x01\x00\x00" + struct.pack("<I", len(data) + 1) + data + b"\x00"
 
 
 def _run_in_use(folder: Path, run: str) -> bool:
@@ -292,7 +285,7 @@ class RunWriter:
             "stamp": stamp or None,
             "reason": f"larger than {self.max_message_size} bytes, the largest message recorded whole",
         }
-        return string_cdr(json.dumps(summary, separators=(",", ":")))
+        return encode_string(json.dumps(summary, separators=(",", ":")))
 
     def flush(self) -> None:
         """Close the chunk in progress and hand it to the OS; split the file when it is due."""
