@@ -177,15 +177,18 @@ def outputs(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def agreement(contenders: dict[str, Callable[[], Any]], case: str) -> None:
     """Every contender's q̇, codes and scales against the tree's: the same codes, q̇ and s within a few ulps
-    (an anchor may round differently, e.g. math.hypot against np.hypot.reduce); says when not bit for bit."""
+    (an anchor may round differently, e.g. math.hypot against np.hypot.reduce, or not take s down where fl(s·q̇)
+    came out an ulp over Δ; the ramp's q̇ − q̇_prev then carries that ulp into a small q̇_i, so q̇ is compared to
+    1e-14 of its largest entry); says when not bit for bit."""
     qdot, code, scale = outputs(contenders["tree"]())
+    atol = 1e-14 * float(np.max(np.abs(qdot), initial=0.0))
     for name, run in contenders.items():
         got_qdot, got_code, got_scale = outputs(run())
         np.testing.assert_array_equal(got_code.ravel(), code.ravel(), err_msg=f"{name}, {case}")
-        np.testing.assert_allclose(got_qdot.ravel(), qdot.ravel(), rtol=1e-14, atol=1e-300, err_msg=f"{name}, {case}")
+        np.testing.assert_allclose(got_qdot.ravel(), qdot.ravel(), rtol=1e-14, atol=atol, err_msg=f"{name}, {case}")
         np.testing.assert_allclose(got_scale.ravel(), scale.ravel(), rtol=1e-14, err_msg=f"{name}, {case}")
         if not (np.array_equal(got_qdot.ravel(), qdot.ravel()) and np.array_equal(got_scale.ravel(), scale.ravel())):
-            print(f"  ({name}: {case} within 1e-14 relative of the tree's, not bit for bit)")
+            print(f"  ({name}: {case} within 1e-14 of the tree's, not bit for bit)")
 
 
 def time_rounds(contenders: dict[str, Callable[[], Any]], number: int, rounds: int) -> dict[str, list[float]]:

@@ -5,9 +5,10 @@
 (‖·‖ by ``np.hypot.reduce``: no overflow.) In exact arithmetic s·q̇ meets every bound; rounded, fl(q̇·s) comes
 out an ulp over the one that set s for ~28 % of random vectors (~1.5 % over a v_i), and a norm summed in floating
 point is itself off by up to n − 1 ulps (``math.hypot``, which the status reports, by less than one). So
-:func:`settled` checks the scaled rows again and takes s down, by 2⁻⁵² relative and then twice that each round,
-on the rows still over — over a v_i, or with ‖s·q̇‖ above Δ·(1 − (n + 1)·2⁻⁵²), below which every way of taking
-the norm gives at most Δ. That costs s a few ulps (relative ~1e-15), only on rows that were limited. It is the one
+:func:`settled` takes s down by twice that room, 2(n + 1)·2⁻⁵² relative, and checks the scaled rows: a row still
+over a v_i, or with ‖s·q̇‖ above Δ·(1 − (n + 1)·2⁻⁵²), below which every way of taking the norm gives at most Δ,
+is taken down again, by 2⁻⁵² and then twice that each round (rarely needed: one check is the usual cost). That
+costs s ~2(n + 1) ulps (relative ~3e-15 for six joints), only on rows that were limited. It is the one
 implementation of the bound: the node's speed limit (:class:`~gdls_ik.control.limits.speed.SpeedLimit`) and a
 method rule's own ‖q̇‖ ≤ Δ (:attr:`~gdls_ik.resolvers.methods.method.RuleOutput.bound`, gdls_adaptive's
 guarantee) both end with it. A NaN row compares false and is left as it is (the caller's finiteness check takes
@@ -36,11 +37,12 @@ def worst(qdot: Array, delta: Array | float, velocity: Array | None = None) -> A
 def settled(qdot: Array, scale: Array, delta: Array | float, velocity: Array | None = None) -> Array:
     """``scale`` ``(...)`` (s of each row of q̇ ``(..., n)``, about 1/w of a limited row) made exact: lowered
     where fl(q̇·s) is still over a v_i or within the norm's rounding of Δ, until it is not."""
-    room = 1.0 - (qdot.shape[-1] + 1) * 2.0**-52
+    room = (qdot.shape[-1] + 1) * 2.0**-52
+    scale = scale * (1.0 - 2.0 * room)  # twice the room at once: the first check passes as a rule (one pass)
     step = 2.0**-52
     for _ in range(_ROUNDS):
         scaled = qdot * scale[..., None]
-        over = np.hypot.reduce(scaled, -1) / delta > room
+        over = np.hypot.reduce(scaled, -1) / delta > 1.0 - room
         if velocity is not None:
             over |= np.any(np.abs(scaled) > velocity, axis=-1)
         if not over.any():
