@@ -217,7 +217,7 @@ def watchdogs(module: ModuleType, count: int, seed: int) -> tuple[int, list[str]
     (NaN, ±inf, 1e300, -0.0 is in) and a wrong type are refused; one taken is at least 1000 s here and cancelled
     at once (its thread sleeps on, detached, and ends with the process)."""
     rng = np.random.default_rng(seed)
-    delays = [math.nan, math.inf, -math.inf, 1e300, -1e300, -1.0, -5e-324, 1e6 + 1.0, 9.3e9, 1.8e19, 1e6, 1e3, 5e5]
+    delays = [math.nan, math.inf, -math.inf, 1e300, -1e300, -1.0, -5e-324, -0.0, 1e6 + 1.0, 9.3e9, 1.8e19, 1e6, 1e3, 5e5]
     codes: list[Any] = [0, 7, -1, 2**31 - 1, -(2**31), 2**31, 2**63, 1.5, "7", None]
     messages: list[Any] = ["", "stopped\n", "x" * 100_000, "\x00\ud7ff", b"bytes", None, 3]
     findings: list[str] = []

@@ -228,11 +228,18 @@ def test_a_flood_of_refused_descriptions_is_said_once_a_second_and_one_equal_to_
     node._descriptions.loader._ready = (robot, robot.to_yaml())
     node._run_cycle(clock.now)
     assert node.controller is not None
+    moved = load_robot("irb2000").to_yaml().replace("name: irb2000", "name: irb2000_tool")
+    from gdls_ik.kinematics.robot import load_robot as load_text
+
+    newer = load_text(moved)
+    node._descriptions.loader._ready = (newer, moved)  # another model of the same joints, right after the flood
+    node._run_cycle(clock.now)
+    assert any("newer robot_description taken" in line for line in lines), lines[-3:]  # not hidden by it
+    robot = newer
     used: list[object] = []
     node.controller.use_robot = used.append  # type: ignore[method-assign]
     for _ in range(50):
-        again = load_robot("irb2000")
-        node._descriptions.loader._ready = (again, again.to_yaml())
+        node._descriptions.loader._ready = (load_text(moved), moved)  # the model in use, published again
         node._run_cycle(clock.now)
     assert used == [] and node.robot is robot
 

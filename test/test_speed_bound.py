@@ -80,3 +80,16 @@ def test_a_nan_row_is_left_to_the_finiteness_check_and_an_infinite_one_gets_zero
     with np.errstate(invalid="ignore"):
         s = bounded(qdot, 1.0)
     assert math.isnan(s[0]) and s[1] == 0.0 and np.hypot(*(qdot[2] * s[2])) <= 1.0
+
+
+def test_long_chains_and_a_delta_per_row_are_bounded_too():
+    """A URDF chain may have hundreds of joints (the norm's rounding grows with n), and a batch may carry Δ per row."""
+    rng = np.random.default_rng(13)
+    for n in (6, 300, 1000):
+        qdot = rng.normal(size=(500, n)) * 10.0 ** rng.uniform(-3, 3, (500, 1))
+        delta = 10.0 ** rng.uniform(-9, 1, 500)
+        s = bounded(qdot, delta)
+        out = qdot * s[:, None]
+        assert np.all(np.hypot.reduce(out, -1) <= delta) and np.all(np.linalg.norm(out, axis=-1) <= delta)
+        assert all(math.hypot(*row) <= d for row, d in zip(out.tolist(), delta.tolist(), strict=True))
+        assert np.all(s >= 1.0 / np.maximum(np.hypot.reduce(qdot, -1) / delta, 1.0) * (1.0 - 64 * n * 2.0**-52))

@@ -21,8 +21,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
-#: Rounds of :func:`settled`: the step doubles each round, from 2⁻⁵² to ~2⁻⁴⁴ relative (far past n ulps).
-_ROUNDS = 8
+#: Rounds of :func:`settled` at most: the step doubles each round from 2⁻⁵², so any excess of rounding is met
+#: within ~log2 of it (a row at s = 0 is within every bound); one round is the rule after the first lowering.
+_ROUNDS = 60
 
 
 def worst(qdot: Array, delta: Array | float, velocity: Array | None = None) -> Array:
@@ -62,5 +63,6 @@ def bounded(qdot: Array, delta: Array | float, velocity: Array | None = None) ->
             return scale
         if scale.ndim == 0:
             return settled(qdot, scale, delta, velocity)
-        scale[limited] = settled(qdot[limited], scale[limited], delta, velocity)
+        rows_delta = np.asarray(delta)[limited] if np.ndim(delta) else delta  # Δ per row, or one for all
+        scale[limited] = settled(qdot[limited], scale[limited], rows_delta, velocity)
         return scale

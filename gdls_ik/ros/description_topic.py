@@ -4,9 +4,10 @@ description never enters the node's process), parsed by the worker process of
 :class:`gdls_ik.ros.inputs.DescriptionLoader` (off the control thread) and taken by a cycle
 (:meth:`DescriptionTopic.take`).
 
-Anyone on the graph can publish the topic: what the node says about a description (refused, or taken as the
-newer model) goes through one throttle (:meth:`DescriptionTopic.say`: a line a ``WARN_EVERY`` at most, with
-the count of those held back), so a flood of descriptions costs the cycle a clock reading each, not a log call."""
+Anyone on the graph can publish the topic: what the node says about a description goes through a throttle per
+kind of line (:meth:`DescriptionTopic.say`: not used, refused for its joints, taken as the newer model; a line
+a ``WARN_EVERY`` at most of each, with the count of those held back), so a flood of descriptions costs the
+cycle a clock reading each, not a log call, and a flood of one kind does not hide a line of another."""
 
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ class DescriptionTopic:
         self.loader = DescriptionLoader(values["base_link"] or None, values["tip_link"] or None)
         self.topic = node.resolve_topic_name(str(values["robot_description_topic"]))
         self._node = node
-        self._gate = Gate(WARN_EVERY)
+        self._gates: dict[str, Gate] = {}
         try:
             self.listener = DescriptionListener(
                 self.topic,
@@ -48,14 +49,17 @@ class DescriptionTopic:
             self._refused(refused)
 
     def _refused(self, reason: str) -> None:
-        self.say(f"robot_description not used: {reason}")
+        self.say("not used", f"robot_description not used: {reason}")
 
-    def say(self, text: str, error: bool = True) -> None:
-        """``text`` logged (an error, else info) unless a line about a description went out within
-        ``WARN_EVERY``; from the listener's thread or the cycle's."""
-        if self._gate.open():
+    def say(self, kind: str, text: str, error: bool = True) -> None:
+        """``text`` logged (an error, else info) unless a line of ``kind`` went out within ``WARN_EVERY``; from
+        the listener's thread or the cycle's (a race of the two may let a second line through: harmless)."""
+        gate = self._gates.get(kind)
+        if gate is None:
+            gate = self._gates[kind] = Gate(WARN_EVERY)
+        if gate.open():
             logger = self._node.get_logger()
-            (logger.error if error else logger.info)(text + self._gate.suppressed_note())
+            (logger.error if error else logger.info)(text + gate.suppressed_note())
 
     def take(self) -> Loaded | None:
         """A description the worker has parsed (a model, or why not), if one is ready."""

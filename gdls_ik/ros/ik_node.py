@@ -222,7 +222,7 @@ class IkNode(ManagedNode):
         assert self._descriptions is not None
         say = self._descriptions.say
         if isinstance(loaded, str):
-            say(f"robot_description not used: {loaded}")
+            say("not used", f"robot_description not used: {loaded}")
             return
         robot, robot_yaml = loaded
         if self.robot is None:
@@ -230,7 +230,7 @@ class IkNode(ManagedNode):
                 self._start_model(robot, robot_yaml)
                 self._robot_yaml = robot_yaml
             except GdlsIkError as error:
-                say(f"robot_description not used: {error}")
+                say("not used", f"robot_description not used: {error}")
         elif robot_yaml == self._robot_yaml:
             return
         elif robot.joint_names == self.robot.joint_names:
@@ -238,15 +238,16 @@ class IkNode(ManagedNode):
             try:
                 self.controller.use_robot(robot)  # the loop state carries on: no step to zero while moving
             except GdlsIkError as error:
-                say(f"newer robot_description not used: {error}")
+                say("not used", f"newer robot_description not used: {error}")
                 return
             self.robot, self._robot_yaml = robot, robot_yaml
             self._commands.use(robot)
-            say(f"newer robot_description taken: {robot.name}, same joints (the recording keeps the first)", error=False)
+            say("taken", f"newer robot_description taken: {robot.name}, same joints (the recording keeps the first)", error=False)
         else:
             say(
+                "refused",
                 f"newer robot_description refused: its joints {list(robot.joint_names)} differ from "
-                f"{list(self.robot.joint_names)}; restart ik_node for another arm"
+                f"{list(self.robot.joint_names)}; restart ik_node for another arm",
             )
 
     def _start_recording(self, robot_yaml: str) -> None:
