@@ -214,6 +214,8 @@ def test_a_flood_of_refused_descriptions_is_said_once_a_second_and_one_equal_to_
     node = ros.add(IkNode(overrides={"robot": "topic", "recording.enabled": False}, **ros.kwargs()))
     node.own_the_clock()
     assert node._descriptions is not None
+    node._descriptions.say("check info", "an info line", error=False)  # rclpy's own logger: both severities
+    node._descriptions.say("check error", "an error line")
     lines: list[str] = []
     logger = node.get_logger()
     node.get_logger = lambda: type("Log", (), {"error": lines.append, "info": lines.append, "warning": logger.warning})()

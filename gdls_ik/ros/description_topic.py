@@ -59,7 +59,10 @@ class DescriptionTopic:
             gate = self._gates[kind] = Gate(WARN_EVERY)
         if gate.open():
             logger = self._node.get_logger()
-            (logger.error if error else logger.info)(text + gate.suppressed_note())
+            if error:  # one call site a severity: rclpy refuses a site that changes it (ValueError)
+                logger.error(text + gate.suppressed_note())
+            else:
+                logger.info(text + gate.suppressed_note())
 
     def take(self) -> Loaded | None:
         """A description the worker has parsed (a model, or why not), if one is ready."""
