@@ -95,14 +95,20 @@ def peak_gain(ratio: float) -> float:
 def speed_squared(epsilon: Array | float, sigma: Array, weights: Array, ratio: Array | float) -> tuple[Array, Array]:
     """Σ g_i² b_i² and its derivative in ln ε, for ε ``(..., 1)``, σ and b² ``(..., m)`` (batched); λ_i from the
     kernel's gdls law (eq. 9) at λ_max = a·ε."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _speed_squared(epsilon, sigma, weights, ratio)
+
+
+def _speed_squared(epsilon: Array | float, sigma: Array, weights: Array, ratio: Array | float) -> tuple[Array, Array]:
+    """:func:`speed_squared` under the caller's ``np.errstate`` (0/0 where σ = λ = 0 is taken out by the where)."""
     x = sigma / epsilon
     x2 = x * x
     lam = gaussian(sigma, ratio * epsilon, epsilon)
     lam2 = lam * lam
     den = sigma * sigma + lam2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        term = np.where(den > 0.0, sigma * sigma * weights / (den * den), 0.0)
-        slope = np.where(den > 0.0, -4.0 * term * lam2 * (1.0 + 2.0 * x2) / den, 0.0)
+    positive = den > 0.0
+    term = np.where(positive, sigma * sigma * weights / (den * den), 0.0)
+    slope = np.where(positive, -4.0 * term * lam2 * (1.0 + 2.0 * x2) / den, 0.0)
     return term.sum(axis=-1), slope.sum(axis=-1)
 
 
@@ -111,36 +117,42 @@ def adapted_epsilon(sigma: Array, weights: Array, ratio: Array | float, limit: A
     or scalars; ``lower`` ``(N,)`` the decayed ε or ε_min. One configuration is a batch of one (each row
     iterates on its own: a row gives the same ε alone or in any batch). The returned ε meets the limit (the
     feasible end of each row's bracket)."""
-    ratio_rows = np.broadcast_to(np.reshape(ratio, (-1, 1)) if np.ndim(ratio) else ratio, (len(sigma), 1))
-    limit_rows = np.broadcast_to(np.reshape(limit, (-1,)) if np.ndim(limit) else limit, (len(sigma),))
-    target = limit_rows * limit_rows
+    # a parameter given once stays a number (numpy's arithmetic on it is the same per row, and cheaper)
+    ratio_rows: Array | float = np.reshape(ratio, (-1, 1)) if np.ndim(ratio) else float(ratio)
+    limits: Array | float = np.reshape(limit, (-1,)) if np.ndim(limit) else float(limit)
+    target = np.square(limits)
     total, slope = speed_squared(lower[:, None], sigma, weights, ratio_rows)
     epsilon = lower.copy()
     rows = np.flatnonzero(~(total <= target))
     if not len(rows):
         return epsilon
-    s, w, a, goal = sigma[rows], weights[rows], ratio_rows[rows], target[rows]
-    k = np.array([peak_gain(float(v)) for v in a[:, 0]])
+    s, w = sigma[rows], weights[rows]
+    if isinstance(ratio_rows, float):
+        a: Array | float = ratio_rows
+        k = np.full(len(rows), peak_gain(ratio_rows))
+    else:
+        a = ratio_rows[rows]
+        k = np.array([peak_gain(float(v)) for v in a[:, 0]])
+    goal = target[rows] if np.ndim(target) else target
     t_lo = t = np.log(lower[rows])
     t_hi = np.log(np.maximum(k * np.sqrt(w.sum(axis=-1)) / np.sqrt(goal) * (1.0 + 1e-9), lower[rows]))
     total, slope = total[rows], slope[rows]
     log_goal = np.log(goal)
     active = np.ones(len(rows), dtype=bool)
-    for _ in range(_ITERATIONS):
-        with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # once: ~1 µs a context per step
+        for _ in range(_ITERATIONS):
             phi = np.log(total) - log_goal
-        feasible = phi <= 0.0
-        t_hi = np.where(active & feasible, t, t_hi)
-        t_lo = np.where(active & ~feasible, t, t_lo)
-        active &= ~(feasible & (phi > -_CLOSE)) & (t_hi - t_lo >= 1e-12)
-        if not active.any():
-            break
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            feasible = phi <= 0.0
+            t_hi = np.where(active & feasible, t, t_hi)
+            t_lo = np.where(active & ~feasible, t, t_lo)
+            active &= ~(feasible & (phi > -_CLOSE)) & (t_hi - t_lo >= 1e-12)
+            if not active.any():
+                break
             step = np.where((slope < 0.0) & np.isfinite(phi), -phi * total / slope * (1.0 + 1e-3), 0.0)
-        t_new = t + step
-        t_new = np.where((t_lo < t_new) & (t_new < t_hi), t_new, 0.5 * (t_lo + t_hi))
-        t = np.where(active, t_new, t)
-        total, slope = speed_squared(np.exp(t)[:, None], s, w, a)
+            t_new = t + step
+            t_new = np.where((t_lo < t_new) & (t_new < t_hi), t_new, 0.5 * (t_lo + t_hi))
+            t = np.where(active, t_new, t)
+            total, slope = _speed_squared(np.exp(t)[:, None], s, w, a)
     epsilon[rows] = np.exp(t_hi)
     return epsilon
 
