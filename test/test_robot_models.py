@@ -189,6 +189,6 @@ def test_a_robot_built_in_code_with_a_velocity_limit_not_above_zero_is_refused(b
     robot = load_robot("irb2000")
     limits = robot.velocity_limit.copy()
     limits[2] = bad
-    with pytest.raises(RobotModelError, match="velocity_limit must be > 0"):
+    with pytest.raises(RobotModelError, match=r"joint 'joint_3': velocity limit .*, below the 1e-06 accepted here"):
         dataclasses.replace(robot, velocity_limit=limits)
     assert dataclasses.replace(robot, velocity_limit=np.full(robot.dof, np.inf)).dof == robot.dof  # inf: no limit

@@ -94,15 +94,13 @@ class Robot:
                 raise RobotModelError(f"{self.name}: {label} must have {n} entries")
             value.setflags(write=False)
             object.__setattr__(self, label, value)
-        if not np.all(self.velocity_limit > 0.0):  # NaN fails too; inf: no limit (the speed limit divides by it)
-            raise RobotModelError(f"{self.name}: velocity_limit must be > 0 (inf: none), got {self.velocity_limit.tolist()}")
         if len(self.joint_names) != n:
             raise RobotModelError(f"{self.name}: {len(self.joint_names)} joint names for {n} joints")
         for name, speed in zip(self.joint_names, self.velocity_limit.tolist(), strict=True):
-            if not speed >= MIN_VELOCITY:
+            if not speed >= MIN_VELOCITY:  # NaN fails too; inf: no limit (the speed limit divides by it)
                 raise RobotModelError(
                     f"{self.name}: joint {name!r}: velocity limit {speed:g}, below the {MIN_VELOCITY:g} accepted here "
-                    "(a joint that slow does not move); give its speed limit"
+                    "(inf: none; a joint that slow does not move): give its speed limit"
                 )
         object.__setattr__(self, "joint_names", tuple(self.joint_names))
         for name, link in self.links.items():
