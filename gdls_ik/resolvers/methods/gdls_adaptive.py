@@ -118,8 +118,9 @@ def adapted_epsilon(sigma: Array, weights: Array, ratio: Array | float, limit: A
     iterates on its own: a row gives the same ε alone or in any batch). The returned ε meets the limit (the
     feasible end of each row's bracket)."""
     # a parameter given once stays a number (numpy's arithmetic on it is the same per row, and cheaper)
-    ratio_rows: Array | float = np.reshape(ratio, (-1, 1)) if np.ndim(ratio) else float(ratio)
-    limits: Array | float = np.reshape(limit, (-1,)) if np.ndim(limit) else float(limit)
+    count = len(sigma)  # an array parameter has a value per row, or one (size 1) for all
+    ratio_rows: Array | float = np.broadcast_to(np.reshape(ratio, (-1, 1)), (count, 1)) if np.ndim(ratio) else float(ratio)
+    limits: Array | float = np.broadcast_to(np.reshape(limit, (-1,)), (count,)) if np.ndim(limit) else float(limit)
     target = np.square(limits)
     total, slope = speed_squared(lower[:, None], sigma, weights, ratio_rows)
     epsilon = lower.copy()
