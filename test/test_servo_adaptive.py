@@ -374,3 +374,38 @@ def test_a_configuration_alone_gets_the_epsilon_it_gets_in_a_batch():
         assert alone.state[0] == batch.state[k], k
         iterated += alone.state[0] > 1e-3
     assert iterated >= 10
+
+
+def test_a_servo_halt_from_solving_again_without_a_joint_at_its_margin_is_in_the_status():
+    """method servo, a 6-joint arm, a joint at its margin pushed further: the stage solves again without it, and
+    the five joints left have σ_6 = 0, κ = ∞, so Servo's rule halts the arm (as Servo's own default,
+    halt_all_joints_in_cartesian_mode, halts every joint). The command was zeros but the status said
+    velocity_scale 1.0; it now says 0, as a halt for a singularity does."""
+    robot = load_robot("irb2000")
+    q = np.array([0.0, 0.2618, 0.3, 0.0, 0.8, 0.0])
+    scales = {}
+    for method in ("servo", "gdls"):
+        controller = IkController(robot, IkConfig(method=method, joint_limit_margin=0.8, max_joint_acceleration=math.inf))
+        controller.set_joint_state(robot.joint_names, q.tolist(), 0.0)
+        controller.set_twist([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], "", 0.0)
+        cycle = controller.cycle(0.0)
+        assert cycle.code == StatusCode.JOINT_LIMIT
+        scales[method] = (float(unpack_status(cycle.status)["velocity_scale"]), bool(np.any(cycle.qdot)))
+    assert scales["servo"] == (0.0, False)  # halted, and said so
+    assert scales["gdls"][1] and scales["gdls"][0] > 0.0  # the other joints carry the motion
+
+
+def test_gdls_adaptive_tunes_and_takes_a_parameter_of_one_value_for_every_row():
+    """The GA hands Δ as an array of one value for a whole population's rows: the root finder broadcast it
+    before, and once it kept parameters given once as numbers it indexed that array by row (IndexError)."""
+    from gdls_ik.tuning import tune
+
+    sigma = np.abs(np.random.default_rng(3).normal(size=(5, 6))) * 0.1
+    weights = np.full((5, 6), 4.0)
+    epsilon = gdls_adaptive.adapted_epsilon(sigma, weights, np.array([0.53]), np.array([0.8]), np.full(5, 1e-3))
+    alone = [
+        gdls_adaptive.adapted_epsilon(sigma[k : k + 1], weights[k : k + 1], 0.53, 0.8, np.full(1, 1e-3))[0] for k in range(5)
+    ]
+    assert epsilon.tolist() == alone and min(alone) > 1e-3
+    result = tune("irb2000", method="gdls_adaptive", sigma_range="auto", population=6, generations=1, seed=1)
+    assert set(result.parameters) == {"adaptive_ratio"} and result.parameters["adaptive_ratio"] > 0.0

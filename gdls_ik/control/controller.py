@@ -380,7 +380,8 @@ class IkController:
         speed = math.hypot(*qdot.tolist())  # inf or NaN in q̇ makes it non-finite: cycle() checks the status
         self._previous = qdot
         sigma, damping = state.sigma, state.damping
-        scale = state.scale * self._method_scale if state.solved else state.scale
+        method_scale = self._method_scale if state.resolved_scale is None else state.resolved_scale
+        scale = state.scale * method_scale if state.solved else state.scale
         null = self.secondary.report(state) if self.secondary is not None else (0.0, 0.0)
         pose_errors = (self._pose_step.position_error, self._pose_step.orientation_error) if self._pose_step else (0.0, 0.0)
         status = pack_status(state.code, sigma, damping, error_norm, speed, scale, *null, self._kind, *pose_errors)

@@ -89,7 +89,8 @@ class PositionMargin:
         qdot = rows.qdot[b]
         for _ in range(len(blocked)):  # take the blocked joints out; repeat while new joints block
             masked = np.where(blocked, 0.0, jac)
-            qdot = np.where(blocked, 0.0, resolver.solve(masked, xdot).qdot)
+            solution = resolver.solve(masked, xdot)
+            qdot = np.where(blocked, 0.0, solution.qdot)
             if rows.nullspace is not None and rows.qdot_task is not None and rows.qdot_null is not None:
                 rows.qdot_task[b] = qdot  # the secondary task moves the remaining joints only
                 rows.qdot_null[b] = rows.nullspace.masked(masked, blocked)
@@ -100,6 +101,10 @@ class PositionMargin:
             blocked = blocked | more
         rows.qdot[b] = qdot
         rows.error[b] = xdot - jac @ qdot
+        # the method's scale of this solve (servo's: a 6-joint arm less one joint has σ_6 = 0, and halts)
+        if rows.resolved_scale is None:
+            rows.resolved_scale = np.full(len(rows.qdot), np.nan)
+        rows.resolved_scale[b] = float(solution.scale)
 
 
 class PositionGuard:

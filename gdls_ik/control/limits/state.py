@@ -51,6 +51,8 @@ class CycleState:
         sigma, damping: σ_i and λ_i of the solve (the last solved ones when this cycle did not solve).
         nullspace: the secondary task's term when it is on and the cycle solved (None: off), with
             ``qdot_task`` and ``qdot_null``, the two parts of ``qdot`` before the speed limit.
+        resolved_scale: the method's own scale on q̇ (servo's) of a solve a stage ran again (None: the solve's
+            stands), for the status.
     """
 
     qdot: Array
@@ -69,6 +71,7 @@ class CycleState:
     nullspace: NullSpace | None = None
     qdot_task: Array | None = None
     qdot_null: Array | None = None
+    resolved_scale: float | None = None
 
 
 @dataclass(slots=True)
@@ -89,6 +92,8 @@ class CycleRows:
         nullspace, qdot_task, qdot_null: the secondary task's term and the two parts of q̇ (B = 1 only).
         margin_rows, solved_rows: how many rows are in a margin, and solved (counted from the masks unless
             given): a stage that can act on no row returns at one integer test.
+        resolved_scale: ``(B,)`` the method's scale of each row a stage solved again, NaN for the others (None:
+            no row was).
     """
 
     qdot: Array
@@ -108,6 +113,7 @@ class CycleRows:
     qdot_null: Array | None = None
     margin_rows: int = -1
     solved_rows: int = -1
+    resolved_scale: Array | None = None
 
     def __post_init__(self) -> None:
         if self.scale is None:
@@ -162,6 +168,8 @@ class CycleRows:
             state.error = self.error[0]
         if self.qdot_task is not None and self.qdot_null is not None:
             state.qdot_task, state.qdot_null = self.qdot_task[0], self.qdot_null[0]
+        if self.resolved_scale is not None and not np.isnan(self.resolved_scale[0]):
+            state.resolved_scale = float(self.resolved_scale[0])
 
     def raise_code(self, rows: Mask | np.bool_, code: StatusCode, count: int | np.signedinteger[Any] = -1) -> None:
         """Raise the status of ``rows`` to at least ``code``; ``count``: how many rows ``rows`` has, if known."""
