@@ -20,7 +20,7 @@
     gamma_max: 0.7853981633974483  # [runtime] γ_max of sdls: the per-direction joint-speed clamp (rad/s); in [1e-09, 1000]
     cdls_scope: smallest           # [runtime] which directions cdls damps: smallest (Chiaverini), singular (σ_i < ε, KDL's wdls) or all; one of smallest, singular, all
     lower_singularity_threshold: 17.0 # [runtime] servo: start decelerating when the condition number κ = σ_1/σ_6 exceeds this (MoveIt Servo's, Jazzy default) (σ_1/σ_6); in (0, 1e+30]
-    hard_stop_singularity_threshold: 30.0 # [runtime] servo: halt (scale 0, whatever the direction) when κ reaches this (MoveIt Servo's, Jazzy default); must be above lower_singularity_threshold with method servo (set both at once to move them past each other) (σ_1/σ_6); in (0, 1e+30]
+    hard_stop_singularity_threshold: 30.0 # [runtime] servo: halt (scale 0, whatever the direction) when κ reaches this (MoveIt Servo's, Jazzy default); must be above lower_singularity_threshold with method servo (to move them past each other, set both in one SetParametersAtomically call; through SetParameters each is checked against the other's current value) (σ_1/σ_6); in (0, 1e+30]
     leaving_singularity_threshold_multiplier: 2.0 # [runtime] servo: moving away, the ramp reaches 0 at κ_low + this·(κ_hard − κ_low) instead of κ_hard (MoveIt Servo's, Jazzy default); in (0, 1e+06]
     singularity_direction: first_order # [runtime] servo: 'towards the singularity' from J alone — first_order (Servo's probe test to first order) or rate (dκ/dt > 0 along J⁺Ẋ); one of first_order, rate
     adaptive_ratio: 0.53           # [runtime] gdls_adaptive: a = λ_max/ε, the shape of the Gaussian (0.53: the static tuner's optimum shape); in [0.001, 1000]

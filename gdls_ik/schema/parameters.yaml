@@ -83,7 +83,7 @@ resolver: &resolver
     min_open: true
     max: 1.0e+30
     unit: "σ_1/σ_6"
-    description: "servo: halt (scale 0, whatever the direction) when κ reaches this (MoveIt Servo's, Jazzy default); must be above lower_singularity_threshold with method servo (set both at once to move them past each other)"
+    description: "servo: halt (scale 0, whatever the direction) when κ reaches this (MoveIt Servo's, Jazzy default); must be above lower_singularity_threshold with method servo (to move them past each other, set both in one SetParametersAtomically call; through SetParameters each is checked against the other's current value)"
   leaving_singularity_threshold_multiplier:
     type: double
     default: 2.0
