@@ -152,6 +152,9 @@ def runs(tmp_path_factory):
             ),
             "far": record_teleop(harness, folder / "far", "far.mcap", 1.0, wrist_twist(across=0.0), q0=FAR, parameters=STRONG),
             "fast": record_teleop(harness, folder / "fast", "fast.mcap", 3.0, wrist_twist(across=0.08)),
+            "decimated": record_teleop(
+                harness, folder / "decimated", "decimated.mcap", 2.0, wrist_twist(), parameters={"status_decimation": 10}
+            ),
         }
     finally:
         harness.close()
@@ -193,6 +196,20 @@ def test_a_replay_with_the_recorded_parameters_reproduces_the_recorded_run(runs)
     assert np.abs(replayed - recorded).max() < 0.03 + run.config.max_joint_velocity * stalled
     assert np.abs(replayed[-1] - replayed[0]).max() > 0.2  # it moved (not vacuous)
     assert score.peak_joint_velocity[0] > 0.5
+
+
+def test_a_run_with_status_decimation_is_replayed_at_every_cycle_not_every_tenth(runs):
+    """With status_decimation: 10 the status comes every tenth cycle: the replay took its times for the cycles and
+    ran at a tenth of the node's rate, so a tune on it could break Δ on the cycles it skipped. The commands mark
+    every cycle; each cycle takes the last status before it."""
+    robot = load_robot("irb2000")
+    every = extract_run(runs["wrist"], robot)
+    decimated = extract_run(runs["decimated"], robot)
+    rate = decimated.cycles / float(decimated.times[-1] - decimated.times[0])
+    assert rate > 0.8 * RATE, (decimated.cycles, rate)
+    assert abs(rate - every.cycles / float(every.times[-1] - every.times[0])) < 0.2 * RATE
+    assert any("status_decimation" in note for note in decimated.notes)
+    assert decimated.active.sum() > 0.8 * decimated.cycles
 
 
 def status_messages(path: Path) -> int:

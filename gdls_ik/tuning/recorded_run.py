@@ -269,10 +269,18 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
 
     source = _Source(recording, states, commands, robot)
     state_times = source.state_times
-    if status is not None:  # one status per cycle: its receive times are the cycle instants (no need to decode)
-        times = np.sort(status.times(recording.origin_ns))
+    status_times = np.sort(status.times(recording.origin_ns)) if status is not None else None
+    # The cycle instants: one status a cycle (no need to decode) unless status_decimation left cycles without
+    # one; then the commands (the q̇ of every cycle) mark them.
+    if status_times is not None and (commands is None or len(status_times) >= len(source.command_times)):
+        times = status_times
     elif commands is not None:
         times = source.command_times
+        if status_times is not None:
+            notes.append(
+                f"{len(status_times)} status messages for {len(times)} cycles (status_decimation): the cycles are the "
+                "commands' instants, each with the last status before it"
+            )
     else:
         notes.append("no status or commands recorded: cycles taken at rate_hz")
         times = np.arange(state_times[0], state_times[-1], 1.0 / config.rate_hz)
@@ -317,7 +325,7 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
         notes.append(f"{rejected} twist(s) the node's checks reject: replayed as the stops they caused")
 
     # What the node did at each cycle that the twists alone do not say: paused, or tracking a pose target.
-    paused, pose = _cycle_kinds(recording, status, len(times), notes)
+    paused, pose = _cycle_kinds(recording, status, times, notes)
     # The twist each cycle had, and whether it was still fresh (the node's rule: control/twist_freshness.py).
     # A twist that reached a paused node was ignored; a pause drops the twist in use; a refused twist stops.
     following = np.searchsorted(times, twist_times, side="left")  # the first cycle after each twist
@@ -365,21 +373,28 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
     )
 
 
-def _cycle_kinds(recording: Recording, status: Topic | None, cycles: int, notes: list[str]) -> tuple[Mask, Mask]:
-    """Per cycle (the status' receive times, sorted): the node was paused; it tracked a pose target (the status'
-    code and command kind, read in bulk by :class:`~gdls_ik.recording.fields.FieldReader`)."""
+def _cycle_kinds(recording: Recording, status: Topic | None, times: Array, notes: list[str]) -> tuple[Mask, Mask]:
+    """Per cycle at ``times``: the node was paused; it tracked a pose target (the code and command kind of the
+    last status at or before the cycle, read in bulk by :class:`~gdls_ik.recording.fields.FieldReader`: the
+    cycle's own, or with status_decimation the last one published, which a change of code always is)."""
+    cycles = len(times)
     paused, pose = np.zeros(cycles, dtype=bool), np.zeros(cycles, dtype=bool)
-    if status is None or status.count != cycles:
+    if status is None or status.count == 0:
         notes.append("no status recorded: paused and pose-target cycles cannot be told from stops")
         return paused, pose
+    count = status.count
     lengths = np.array([len(d) for d in status.data], dtype=np.int64)
     end = np.cumsum(lengths)
-    zeros = np.zeros(cycles, dtype=np.int64)
+    zeros = np.zeros(count, dtype=np.int64)
     block = Block(b"".join(status.data), zeros, zeros, zeros, end - lengths, end)
     reader = FieldReader(FLOAT64_ARRAY, status.encoding, lambda key: status_order(*key), len(STATUS_FIELDS))
-    values, read, _ = reader.read(block, np.arange(cycles))
-    order = np.argsort(status.times(recording.origin_ns), kind="stable")
+    values, read, _ = reader.read(block, np.arange(count))
+    status_times = status.times(recording.origin_ns)
+    order = np.argsort(status_times, kind="stable")
     values, read = values[order], read[order]
+    last = np.searchsorted(status_times[order], times, side="right") - 1  # -1: before the first status
+    seen = last >= 0
+    values, read = values[np.maximum(last, 0)], read[np.maximum(last, 0)] & seen
     paused = read & (values[:, STATUS_FIELDS.index("code")] == float(StatusCode.PAUSED))
     pose = read & (values[:, STATUS_FIELDS.index("command_kind")] == float(CommandKind.POSE)) & ~paused
     if paused.any():
