@@ -40,11 +40,19 @@ def parameter_value(value: Any) -> Any:
     return list(found) if kind >= 5 else found
 
 
-def node_changes(messages: Iterable[tuple[float, Any]], node_suffix: str = IK_NODE_SUFFIX) -> list[tuple[float, str, Any]]:
-    """``(t, name, value)`` for each parameter changed by a node whose name ends with ``node_suffix``, in time
-    order; ``messages``: (time, decoded ParameterEvent)."""
+def node_changes(messages: Iterable[tuple[float, Any]], node: str = "") -> list[tuple[float, str, Any]]:
+    """``(t, name, value)`` for each parameter the recording node changed, in time order; ``messages``: (time,
+    decoded ParameterEvent). ``node``: its fully qualified name (the recording's ``node`` metadata): every
+    ik_node on the graph publishes on ``/parameter_events``, and another's changes are not this run's. Without
+    it (a recording older than that key), a node whose name ends with :data:`IK_NODE_SUFFIX`."""
     changes = []
     for t, message in sorted(messages, key=lambda m: m[0]):
-        if str(message.node).endswith(node_suffix):
+        if of_node(message, node):
             changes += [(t, p.name, parameter_value(p.value)) for p in message.changed_parameters]
     return changes
+
+
+def of_node(message: Any, node: str) -> bool:
+    """Whether the decoded ParameterEvent ``message`` is the recording node's (see :func:`node_changes`)."""
+    name = str(message.node)
+    return name == node if node else name.endswith(IK_NODE_SUFFIX)

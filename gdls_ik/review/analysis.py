@@ -260,7 +260,7 @@ def _result(path: Path, scan: RunScan) -> Analysis:
         stale_events=status.stale_events,
         command_gaps=scan.command_gaps,
         tracking=tracking,
-        parameter_changes=_changes(scan.parameter_messages),
+        parameter_changes=_changes(scan.parameter_messages, scan.setup.info.metadata.get("node", "")),
         joint_positions=(positions[:, 0], positions[:, 1:]) if len(positions) else None,
         notes=notes,
         extra=extra,
@@ -353,6 +353,6 @@ def _nth(stride: int) -> str:
     return f"{stride}th " if stride > 1 else ""
 
 
-def _changes(messages: list[tuple[float, Any]]) -> list[str]:
-    """``t: name → value`` for each parameter ik_node changed during the run (``/parameter_events``)."""
-    return [f"{t:.2f} s: {name} → {'?' if value is None else value}" for t, name, value in node_changes(messages)]
+def _changes(messages: list[tuple[float, Any]], node: str) -> list[str]:
+    """``t: name → value`` for each parameter the recording ik_node (``node``) changed during the run."""
+    return [f"{t:.2f} s: {name} → {'?' if value is None else value}" for t, name, value in node_changes(messages, node)]

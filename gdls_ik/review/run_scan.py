@@ -24,7 +24,7 @@ from gdls_ik.control.joint_state import MAX_POSITION, JointStateMatcher
 from gdls_ik.control.status import STATUS_FIELDS, status_order
 from gdls_ik.evaluation.metrics import StreamingMetrics
 from gdls_ik.exceptions import InvalidInputError
-from gdls_ik.recording.parameter_events import IK_NODE_SUFFIX
+from gdls_ik.recording.parameter_events import of_node
 from gdls_ik.review.channels import Roles, TopicCounts
 from gdls_ik.review.checks import Checks
 from gdls_ik.review.cycles import Cycles, Tracking
@@ -56,6 +56,7 @@ class RunScan:
         self.counts = TopicCounts()
         self.readers: dict[int, FieldReader] = {}
         self._decoders = DecoderFactory()
+        self._node = setup.info.metadata.get("node", "")  # the recording ik_node's name: its parameter events
         robot = setup.robot
         self.dof = setup.dof  # without a model: the length of the first command
         self.twists = Buffer(6)
@@ -168,7 +169,7 @@ class RunScan:
                 message = decoder(block.message(int(i)))
             except Exception:  # noqa: BLE001 - the vendored CDR parser raises anything on bad bytes
                 continue
-            if str(message.node).endswith(IK_NODE_SUFFIX) and len(self.parameter_messages) < MAX_PARAMETER_EVENTS:
+            if of_node(message, self._node) and len(self.parameter_messages) < MAX_PARAMETER_EVENTS:
                 self.parameter_messages.append((float(self.seconds(block.log_time[i : i + 1])[0]), message))
 
     # -- one window -------------------------------------------------------------------------------------------

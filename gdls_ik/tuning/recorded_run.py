@@ -218,7 +218,7 @@ def _parameter_changes(recording: Recording) -> list[tuple[float, str, Any]]:
     if events is None:
         return []
     messages, times = recording.decode(events)
-    return node_changes(zip(times.tolist(), messages, strict=True))
+    return node_changes(zip(times.tolist(), messages, strict=True), recording.metadata.get("node", ""))
 
 
 def _find(recording: Recording, types: Sequence[str], suffixes: Sequence[str]) -> Any:
