@@ -657,3 +657,19 @@ def test_the_replay_solves_the_cycles_the_node_solved(runs, operated):
         solved = np.isin(recorded_codes(path), [int(c) for c in SOLVED_CODES]) & ~run.pose
         assert solved.sum() > 100
         assert (run.active != solved).sum() <= 2, path.name
+
+
+def test_a_held_out_run_that_is_a_training_run_is_refused_before_the_ga(runs, tmp_path):
+    """The same file in both lists, a copy of it, or a later file of a split training run was accepted: the
+    "held-out" score was the training one, and the values were written as if checked on unseen runs."""
+    import shutil
+
+    split_files = run_files(runs["split"])
+    assert len(split_files) > 1
+    copy = tmp_path / "copy.mcap"
+    shutil.copyfile(runs["wrist"], copy)
+    out_file = tmp_path / "tuned.yaml"
+    for train, held in ((runs["wrist"], runs["wrist"]), (runs["wrist"], copy), (split_files[0], split_files[-1])):
+        code, _, err = tune_cli("--from-recording", str(train), "--holdout", str(held), "--out", str(out_file), *SMALL_GA)
+        assert code == 2 and "is (part of) a run --from-recording tunes on" in err, err
+        assert not out_file.exists()

@@ -27,11 +27,11 @@ from gdls_ik.control.config import IkConfig
 from gdls_ik.exceptions import GdlsIkError
 from gdls_ik.kinematics.robot import Robot, load_robot
 from gdls_ik.presets.params_file import ParamsFileError, atomic_write, check_writable, write_parameters
-from gdls_ik.recording.reader import run_files
+from gdls_ik.recording.reader import read_metadata, run_files
 from gdls_ik.resolvers.resolver import CDLS_SCOPES
 from gdls_ik.tuning.objective import NoDampingToTuneError, ReplayObjective, penalised
 from gdls_ik.tuning.progress import ProgressBar
-from gdls_ik.tuning.recorded_run import ReplayRun, extract_run, same_robot
+from gdls_ik.tuning.recorded_run import ReplayRun, check_replayable, extract_run, same_robot
 from gdls_ik.tuning.replay import EPSILON_REACH, epsilon_reach
 from gdls_ik.tuning.settings import (
     CODINGS,
@@ -293,6 +293,30 @@ def _distinct_runs(paths: list[str]) -> list[str]:
     return out
 
 
+def _runs_of(paths: list[str]) -> set[str]:
+    """What makes two runs the same: each file of the runs ``paths`` name (resolved) and each ``run`` metadata
+    id (a copy under another name is the same run)."""
+    keys: set[str] = set()
+    for path in paths:
+        for file in run_files(path):
+            keys.add(str(Path(file).resolve()))
+            run = read_metadata(file).get("run", "")
+            if run:
+                keys.add(f"run:{run}")
+    return keys
+
+
+def _check_held_out(train: list[str], held: list[str]) -> None:
+    """Refuse a held-out run that is (a file, a copy, a split part of) a training run: it would be tuned on."""
+    training = _runs_of(train)
+    for path in held:
+        if _runs_of([path]) & training:
+            raise GdlsIkError(
+                f"{path} is (part of) a run --from-recording tunes on: a held-out run must be one the GA never "
+                "sees; pick other runs (a shell glob may name both)"
+            )
+
+
 def _read_runs(paths: list[str], robot: Robot | None) -> list[ReplayRun]:
     runs = [extract_run(path, robot) for path in _distinct_runs(paths)]
     for run in runs:
@@ -374,6 +398,8 @@ def recorded_problem(args: argparse.Namespace, settings: TuneSettings) -> Record
     if not args.from_recording:
         raise GdlsIkError("--holdout needs --from-recording (the runs to tune on)")
     robot = load_robot(args.robot, args.base_link, args.tip_link) if args.robot else None
+    if args.holdout:
+        _check_held_out(args.from_recording, args.holdout)
     runs = _read_runs(args.from_recording, robot)
     robot = robot or runs[0].robot
     assert robot is not None
@@ -381,6 +407,8 @@ def recorded_problem(args: argparse.Namespace, settings: TuneSettings) -> Record
         if run.robot is not None and not same_robot(robot, run.robot):
             raise GdlsIkError(f"{run.name} records robot {run.robot.name!r}, not {robot.name!r} like {runs[0].name}")
     held = _read_runs(args.holdout, robot) if args.holdout else []
+    for run in held:  # before the GA, as a training run is (the held-out objective is built after it)
+        check_replayable(run)
     delta, source = recorded_max_joint_velocity(robot, [*runs, *held], args.max_joint_velocity)
     print(f"Δ = {delta:g} rad/s: {source} (--max-joint-velocity overrides)")
     linear = max(run.max_speeds()[0] for run in runs)
