@@ -16,6 +16,7 @@ from gdls_ik.presets.params_file import (
     BEGIN,
     ParamsFileError,
     atomic_write,
+    check_writable,
     format_value,
     read_provenance,
     validate_params,
@@ -263,3 +264,22 @@ def test_comments_survive_beside_block_sequences_and_multi_line_values(tmp_path)
         assert line in after.splitlines(), line
     edited = next(line for line in after.splitlines() if line.startswith("    lambda_max:"))
     assert edited.startswith("    lambda_max: 0.17658 ") and edited.endswith(" # replaced by the tune")
+
+
+def test_a_file_holding_inf_keeps_it_and_takes_the_tuned_values(tmp_path):
+    """``max_joint_acceleration: .inf`` (none) is a documented value: the merge failed on it ("cannot write a
+    non-finite parameter value inf"), after the whole GA. The file's own non-finite values stay as YAML spells
+    them; a new one is still refused."""
+    path = tmp_path / "ik.yaml"
+    path.write_text("ik_node:\n  ros__parameters:\n    max_joint_acceleration: .inf   # none\n    lambda_max: 0.09\n")
+    check_writable(path)
+    write_parameters(path, {"lambda_max": 0.12, "epsilon": 0.05})
+    text = path.read_text()
+    assert "max_joint_acceleration: .inf   # none" in text
+    assert yaml.safe_load(text)["ik_node"]["ros__parameters"] == {
+        "max_joint_acceleration": float("inf"),
+        "lambda_max": 0.12,
+        "epsilon": 0.05,
+    }
+    with pytest.raises(ParamsFileError, match="non-finite"):
+        write_parameters(path, {"epsilon": float("nan")})

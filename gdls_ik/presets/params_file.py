@@ -124,7 +124,8 @@ def check_writable(path: Path) -> None:
         raise ParamsFileError(f"cannot write {path}: folder {folder} takes no new file ({error.strerror or error})") from None
     os.close(descriptor)
     os.unlink(probe)
-    load_params_file(target)
+    text, data = load_params_file(target)
+    render(text, data, "ik_node", {}, None)  # the file's own values written back: what the merge will do
 
 
 def node_key(data: dict[str, Any], node: str) -> str:
@@ -156,6 +157,12 @@ def _round_trip() -> YAML:
 
 
 def _represent_float(representer: Any, value: float) -> Any:
+    """A float of the file: its shortest round-trip spelling, or YAML's ``.inf`` / ``-.inf`` / ``.nan`` for one
+    the file already holds (``max_joint_acceleration: .inf`` means none; a new value is never non-finite:
+    :func:`_new_value` refuses it)."""
+    if not math.isfinite(value):
+        text = ".nan" if math.isnan(value) else (".inf" if value > 0 else "-.inf")
+        return representer.represent_scalar("tag:yaml.org,2002:float", text)
     return representer.represent_scalar("tag:yaml.org,2002:float", format_value(value))
 
 
