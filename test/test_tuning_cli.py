@@ -202,3 +202,12 @@ def test_the_module_never_imports_rclpy():
     code = "import sys, gdls_ik.tuning.cli, gdls_ik.tuning; print('rclpy' in sys.modules)"
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ}, check=True)
     assert run.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("extra", [["--dry-run"], ["--out", "x.yaml"], ["--apply", "/ik_node"], ["--from-recording", "a.mcap"]])
+def test_the_table_refuses_the_options_of_one_tune_instead_of_ignoring_them(tmp_path, capsys, extra):
+    """--table with --dry-run wrote the table; with --from-recording, --holdout or --apply it ignored them."""
+    path = tmp_path / "table.yaml"
+    code = main(["--table", str(path), "--robot", "irb2000", *extra])
+    assert code == 2 and not path.exists()
+    assert "cannot go with it" in capsys.readouterr().err

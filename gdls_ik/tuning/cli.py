@@ -519,6 +519,17 @@ def _held_out_is_worse(
 
 
 def _run_table(args: argparse.Namespace, settings: TuneSettings, argv: list[str]) -> int:
+    # the table is the static study's: options of a params file or of recordings do not apply to it
+    ignored = {
+        "--dry-run": args.dry_run,
+        "--out": args.out is not None,
+        "--apply": bool(args.apply),
+        "--from-recording": bool(args.from_recording),
+        "--holdout": bool(args.holdout),
+    }
+    given = [name for name, on in ignored.items() if on]
+    if given:
+        raise GdlsIkError(f"--table writes the study's table of static tunes: {', '.join(given)} cannot go with it")
     robots = [args.robot] if args.robot else list(TABLE_ROBOTS)
     objectives = [args.objective] if args.objective else list(TABLE_OBJECTIVES)
     methods = [args.method] if args.method else list(TABLE_METHODS)
