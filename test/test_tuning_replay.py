@@ -28,7 +28,7 @@ from gdls_ik.ros.sim_arm import SimArmNode
 from gdls_ik.tuning import TuneSettings, read_provenance, tune
 from gdls_ik.tuning.cli import RECORDING_GA, main
 from gdls_ik.tuning.objective import ReplayObjective, penalised
-from gdls_ik.tuning.recorded_run import extract_run
+from gdls_ik.tuning.recorded_run import ReplayError, extract_run
 from gdls_ik.tuning.replay import (
     Window,
     damping_reach,
@@ -673,3 +673,15 @@ def test_a_held_out_run_that_is_a_training_run_is_refused_before_the_ga(runs, tm
         code, _, err = tune_cli("--from-recording", str(train), "--holdout", str(held), "--out", str(out_file), *SMALL_GA)
         assert code == 2 and "is (part of) a run --from-recording tunes on" in err, err
         assert not out_file.exists()
+
+
+def test_a_model_of_the_same_joints_and_kinematics_but_other_limits_is_another_robot(runs):
+    """same_robot said it compared the limits and did not: a --robot model with joint limits of ±0.1 rad replayed
+    an IRB 2000 recording (the replay clips the arm to them) and gave other tuned values, without a word."""
+    robot = load_robot("irb2000")
+    tight = replace(robot, lower=np.full(robot.dof, -0.1), upper=np.full(robot.dof, 0.1))
+    slow = replace(robot, velocity_limit=robot.velocity_limit * 0.5)
+    for other in (tight, slow):
+        with pytest.raises(ReplayError, match=r"not 'irb2000'|records robot"):
+            extract_run(runs["wrist"], other)
+    assert extract_run(runs["wrist"], load_robot("irb2000")).cycles > 0

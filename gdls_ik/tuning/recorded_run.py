@@ -193,10 +193,14 @@ class ReplayRun:
 
 
 def same_robot(a: Robot, b: Robot, samples: int = 8, tolerance: float = 1e-9) -> bool:
-    """The same arm: the same joint names, limits within ``tolerance``, and the same tool pose at ``samples``
-    random configurations (within ``tolerance`` m / rad)."""
+    """The same arm: the same joint names, position and velocity limits within ``tolerance``, and the same tool
+    pose at ``samples`` random configurations (within ``tolerance`` m / rad)."""
     if tuple(a.joint_names) != tuple(b.joint_names):
         return False
+    # the replay keeps the arm within the position limits and the speed limit within the velocity ones
+    for mine, theirs in ((a.lower, b.lower), (a.upper, b.upper), (a.velocity_limit, b.velocity_limit)):
+        if not np.allclose(mine, theirs, atol=tolerance, rtol=0.0):  # (inf is close to inf)
+            return False
     finite = np.isfinite(a.lower) & np.isfinite(a.upper)
     low = np.where(finite, a.lower, -math.pi)
     high = np.where(finite, a.upper, math.pi)
