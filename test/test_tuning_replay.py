@@ -685,3 +685,29 @@ def test_a_model_of_the_same_joints_and_kinematics_but_other_limits_is_another_r
         with pytest.raises(ReplayError, match=r"not 'irb2000'|records robot"):
             extract_run(runs["wrist"], other)
     assert extract_run(runs["wrist"], load_robot("irb2000")).cycles > 0
+
+
+def test_a_split_run_with_a_file_missing_says_so(runs, tmp_path):
+    """The middle file of a split run gone: the replay went on as if the run were whole, without a word."""
+    import shutil
+
+    files = run_files(runs["split"])
+    assert len(files) >= 3
+    for path in files:
+        shutil.copyfile(path, tmp_path / path.name)
+    (tmp_path / files[1].name).unlink()
+    run = extract_run(tmp_path / files[0].name, load_robot("irb2000"))
+    assert any("files missing" in note and files[1].name in note for note in run.notes), run.notes
+
+
+def test_the_replay_is_not_integrated_through_a_gap_without_cycles(runs):
+    """A second without cycles (the node inactive, a missing file, a long stall) counted as one cycle's hold: the
+    replayed arm moved on the last command for all of it. The hold is one period there, and no window spans it."""
+    run = extract_run(runs["wrist"], load_robot("irb2000"))
+    k = run.cycles // 2
+    gapped = replace(run, times=np.where(np.arange(run.cycles) > k, run.times + 2.0, run.times))
+    assert gapped.gaps().tolist() == [k] and run.gaps().tolist() == []
+    assert gapped.holds()[k] == 1.0 / run.config.rate_hz and gapped.holds().max() <= gapped.gap
+    windows = replay_windows(gapped, np.zeros(run.cycles), np.inf, 0.2)  # every solved cycle
+    assert windows and not any(w.start <= k < w.stop - 1 for w in windows), windows
+    assert any(w.start == k + 1 for w in windows) or not gapped.active[k + 1 :].any()

@@ -126,4 +126,10 @@ def distinct_files(files: list[Path]) -> tuple[list[Path], list[str]]:
                 f"{path.name} claims split_index {place[1]} of run {run}, as {first.name} does, with other "
                 "content: skipped (name it alone to read it)"
             )
+    for run in sorted({run for run, _ in places}):  # a file of the run not there: its time is not in the reading
+        indices = {int(index) for r, index in places if r == run and index.isdigit()}
+        missing = sorted(set(range(max(indices, default=-1) + 1)) - indices)
+        if missing:
+            names = ", ".join(split_file_name(run, k) for k in missing[:5]) + (", …" if len(missing) > 5 else "")
+            notes.append(f"run {run}: {len(missing)} of its files missing ({names}): the time they recorded is not read")
     return kept, notes

@@ -51,6 +51,12 @@ class ReplayError(GdlsIkError):
 #: One joint state decoded per this many seconds to find the windows (the lead-in is longer; each window is
 #: widened by it on both sides). At Δ = 0.8 rad/s the arm moves ≤ 0.08 rad in that time.
 SCREEN_STEP = 0.1
+#: A time between two recorded cycles longer than this (s), or than GAP_PERIODS periods, is a gap — the node
+#: inactive, a split file of the run missing, a stall far beyond any cycle's — not a command held one cycle: the
+#: replay does not integrate through it (the command counts one period, and the windows are cut there, going on
+#: from the recorded state).
+GAP = 0.25
+GAP_PERIODS = 10
 
 
 class _Source:
@@ -187,9 +193,22 @@ class ReplayRun:
         return float(np.linalg.norm(twists[:, :3], axis=1).max()), float(np.linalg.norm(twists[:, 3:], axis=1).max())
 
     def holds(self) -> Array:
-        """``(K,)`` how long each cycle's command is held: until the next cycle instant (the last: one period)."""
+        """``(K,)`` how long each cycle's command is held: until the next cycle instant (the last, and one before
+        a :data:`GAP`: one period)."""
         period = 1.0 / self.config.rate_hz
-        return np.append(np.diff(self.times), period) if self.cycles else np.zeros(0)
+        if not self.cycles:
+            return np.zeros(0)
+        held = np.append(np.diff(self.times), period)
+        return np.where(held > self.gap, period, held)
+
+    @property
+    def gap(self) -> float:
+        """The longest time between two cycles that is one cycle's hold (s): :data:`GAP` or :data:`GAP_PERIODS`."""
+        return max(GAP, GAP_PERIODS / self.config.rate_hz)
+
+    def gaps(self) -> NDArray[np.intp]:
+        """Indices k of the cycles followed by a gap (the next cycle, k + 1, begins a new window)."""
+        return np.flatnonzero(np.diff(self.times) > self.gap)
 
 
 def same_robot(a: Robot, b: Robot, samples: int = 8, tolerance: float = 1e-9) -> bool:
@@ -276,7 +295,8 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
     status_times = np.sort(status.times(recording.origin_ns)) if status is not None else None
     # The cycle instants: one status a cycle (no need to decode) unless status_decimation left cycles without
     # one; then the commands (the q̇ of every cycle) mark them.
-    if status_times is not None and (commands is None or len(status_times) >= len(source.command_times)):
+    decimated = int(parameters.get("status_decimation", 1) or 1) > 1  # (not a runtime parameter)
+    if status_times is not None and (commands is None or not decimated):
         times = status_times
     elif commands is not None:
         times = source.command_times
@@ -290,6 +310,14 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
         times = np.arange(state_times[0], state_times[-1], 1.0 / config.rate_hz)
     if commands is None:
         notes.append("no commands recorded: each window starts from rest")
+    between, longest_hold = np.diff(times), max(GAP, GAP_PERIODS / config.rate_hz)
+    if (between > longest_hold).any():
+        notes.append(
+            f"{int((between > longest_hold).sum())} gap(s) without cycles longer than {longest_hold:g} s (the longest "
+            f"{float(between.max()):.2f} s: "
+            "the node inactive or stalled, or a file of the run missing): not replayed through, the windows go on "
+            "after them from the recorded state"
+        )
     # For finding the windows: one joint state per SCREEN_STEP, the exact ones only where a window starts.
     screen = np.unique(np.searchsorted(state_times, np.arange(state_times[0], state_times[-1] + SCREEN_STEP, SCREEN_STEP)))
     screen = screen[screen < len(state_times)]

@@ -24,6 +24,7 @@ docs/tuning.md ("Tuning from recordings") says what the replay cannot reproduce 
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -139,7 +140,7 @@ def lead_in(config: IkConfig, max_joint_velocity: float) -> float:
 def replay_windows(run: ReplayRun, sigma: Array, reach: float, lead: float, trail: float = 0.0) -> list[Window]:
     """The windows of ``run`` where the damping can matter: its solved cycles with σ_min < ``reach``, each
     widened by ``lead`` s before and ``trail`` s after, overlapping ones merged, and cut where the node tracked
-    a pose target (:attr:`ReplayRun.pose`).
+    a pose target (:attr:`ReplayRun.pose`) and after a gap without cycles (:meth:`ReplayRun.gaps`).
 
     No trail is needed by default: after a window's last cycle below σ_w every candidate's λ is below 10⁻³ of
     its peak, so what it adds to ‖ė_x‖ is within the bound of the module docstring, and its q̇* is the
@@ -158,6 +159,14 @@ def replay_windows(run: ReplayRun, sigma: Array, reach: float, lead: float, trai
             merged[-1] = Window(merged[-1].start, max(merged[-1].stop, stop))
         else:
             merged.append(Window(start, stop))
+    gaps = run.gaps()
+    if len(gaps):  # cut after each gap's last cycle: the part after it starts from the recorded state
+        cut: list[Window] = []
+        for window in merged:
+            inner = gaps[(gaps >= window.start) & (gaps < window.stop - 1)] + 1
+            bounds = [window.start, *inner.tolist(), window.stop]
+            cut += [Window(a, b) for a, b in itertools.pairwise(bounds) if inside[a:b].any()]
+        merged = cut
     if not run.pose.any():
         return merged
     # cut at the pose-target cycles (not replayable); a part goes on from the recorded state after them
