@@ -57,7 +57,7 @@
     twist_stamped: false           # subscribe geometry_msgs/TwistStamped (frame_id: base_frame, tool_frame or a link of the chain: the twist in its axes) instead of Twist
     qos_depth: 10                  # history depth of the subscriptions (reliable, keep last); an integer in [1, 10000]
     diagnostics_period: 1.0        # period of the /diagnostics summary (s); in [0.01, 3600]
-    status_decimation: 1           # publish (and record) ~/status every Nth cycle, and at every cycle whose status code differs from the last one published; 1: every cycle. The command is published every cycle whatever N; an integer in [1, 1000]
+    status_decimation: 1           # publish (and record) ~/status every Nth cycle, and at every cycle whose status code or command kind differs from the last one published; 1: every cycle. The command is published every cycle whatever N; an integer in [1, 1000]
     recording:
       enabled: true                # record the run to MCAP
       required: false              # the run must be recorded: the node refuses to start when recording is off, its folder cannot be written, or other runs' files leave less than 1 MB under recording.max_total_size; a recording that fails later makes /diagnostics ERROR (WARN when false)

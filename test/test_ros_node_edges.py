@@ -263,3 +263,18 @@ def test_a_description_that_is_no_urdf_is_refused_not_read_as_a_robot_name_or_a_
         values = {"robot_description": text, "base_link": "base_link", "tip_link": "tool0", "robot": ""}
         with pytest.raises(GdlsIkError, match="no URDF"):
             robot_from_parameters(values)
+
+
+def test_with_status_decimation_a_change_of_command_kind_is_published_at_once(ros):
+    """The replay of a recording takes, for a cycle without a status, the last status before it: that holds only
+    if a switch between twist and pose target is published when it happens, as a change of code is (it lagged
+    up to N − 1 cycles: stale twists replayed for cycles that tracked a pose, and the reverse)."""
+    from gdls_ik.control.status import CommandKind, StatusCode, pack_status
+
+    node = ros.add(IkNode(overrides={"robot": "irb2000", "recording.enabled": False, "status_decimation": 10}, **ros.kwargs()))
+    status = node._status_pub
+    twist = pack_status(StatusCode.OK, np.zeros(6), np.zeros(6), 0.0, 0.0, 1.0, command_kind=CommandKind.TWIST)
+    pose = pack_status(StatusCode.OK, np.zeros(6), np.zeros(6), 0.0, 0.0, 1.0, command_kind=CommandKind.POSE)
+    sent = [status.due(StatusCode.OK, twist) for _ in range(5)] + [status.due(StatusCode.OK, pose)]
+    sent += [status.due(StatusCode.OK, pose) for _ in range(3)] + [status.due(StatusCode.OK, twist)]
+    assert sent == [True, False, False, False, False, True, False, False, False, True]

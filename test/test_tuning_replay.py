@@ -19,7 +19,7 @@ from std_srvs.srv import SetBool
 from gdls_ik import load_robot
 from gdls_ik.control.limits import CycleState, LimitStages
 from gdls_ik.control.status import StatusCode
-from gdls_ik.exceptions import InvalidParameterError
+from gdls_ik.exceptions import GdlsIkError, InvalidParameterError
 from gdls_ik.recording.reader import run_files
 from gdls_ik.resolvers import Resolver
 from gdls_ik.ros.conversions import pose_message, twist_message
@@ -711,3 +711,15 @@ def test_the_replay_is_not_integrated_through_a_gap_without_cycles(runs):
     windows = replay_windows(gapped, np.zeros(run.cycles), np.inf, 0.2)  # every solved cycle
     assert windows and not any(w.start <= k < w.stop - 1 for w in windows), windows
     assert any(w.start == k + 1 for w in windows) or not gapped.active[k + 1 :].any()
+
+
+def test_two_runs_of_one_file_name_in_two_folders_are_two_runs(ros, tmp_path):
+    """A fixed recording.file gives every run the same run name: a day's run held out against another day's was
+    refused as "a run --from-recording tunes on". The identity is the name, the node and the start."""
+    from gdls_ik.tuning.cli import _check_held_out
+
+    first = record_teleop(ros, tmp_path / "day1", "teleop.mcap", 0.5, wrist_twist())
+    second = record_teleop(ros, tmp_path / "day2", "teleop.mcap", 0.5, wrist_twist())
+    _check_held_out([str(first)], [str(second)])  # not refused
+    with pytest.raises(GdlsIkError, match="tunes on"):
+        _check_held_out([str(first)], [str(first)])

@@ -63,6 +63,6 @@ def bounded(qdot: Array, delta: Array | float, velocity: Array | None = None) ->
             return scale
         if scale.ndim == 0:
             return settled(qdot, scale, delta, velocity)
-        rows_delta = np.asarray(delta)[limited] if np.ndim(delta) else delta  # Δ per row, or one for all
+        rows_delta = np.broadcast_to(delta, limited.shape)[limited] if np.ndim(delta) else delta  # per row, or one
         scale[limited] = settled(qdot[limited], scale[limited], rows_delta, velocity)
         return scale

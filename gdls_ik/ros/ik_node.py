@@ -382,7 +382,7 @@ class IkNode(ManagedNode):
             command = self._output.publish(cycle.qdot, measured)  # first: what latency is about
             if cycle.code == StatusCode.INTERNAL_ERROR:
                 self._internal_error(self.controller.last_error, "stopped")
-            if self._status_pub.due(cycle.code):
+            if self._status_pub.due(cycle.code, cycle.status):
                 status = self._status_pub.encode(cycle.status)
         except Exception as error:  # noqa: BLE001 - belt and braces: the velocity controller holds the last command
             self._internal_error(error, "stopped")

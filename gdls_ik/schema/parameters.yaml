@@ -362,7 +362,7 @@ ik_node:
     default: 1
     min: 1
     max: 1000
-    description: "publish (and record) ~/status every Nth cycle, and at every cycle whose status code differs from the last one published; 1: every cycle. The command is published every cycle whatever N"
+    description: "publish (and record) ~/status every Nth cycle, and at every cycle whose status code or command kind differs from the last one published; 1: every cycle. The command is published every cycle whatever N"
   recording.enabled:
     type: bool
     default: true

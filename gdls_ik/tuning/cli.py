@@ -294,15 +294,16 @@ def _distinct_runs(paths: list[str]) -> list[str]:
 
 
 def _runs_of(paths: list[str]) -> set[str]:
-    """What makes two runs the same: each file of the runs ``paths`` name (resolved) and each ``run`` metadata
-    id (a copy under another name is the same run)."""
+    """What makes two runs the same: each file of the runs ``paths`` name (resolved), and each run's identity in
+    its metadata — its ``run`` name, its node and when it started (a copy under another name is the same run;
+    two runs of one ``recording.file`` name in two folders are not)."""
     keys: set[str] = set()
     for path in paths:
         for file in run_files(path):
             keys.add(str(Path(file).resolve()))
-            run = read_metadata(file).get("run", "")
-            if run:
-                keys.add(f"run:{run}")
+            metadata = read_metadata(file)
+            if metadata.get("run") and metadata.get("started_at"):
+                keys.add(f"run:{metadata['run']}|{metadata.get('node', '')}|{metadata['started_at']}")
     return keys
 
 

@@ -59,6 +59,11 @@ GAP = 0.25
 GAP_PERIODS = 10
 
 
+def longest_held(rate_hz: float) -> float:
+    """The longest time between two cycles of a node at ``rate_hz`` that is one cycle's hold (s)."""
+    return max(GAP, GAP_PERIODS / rate_hz)
+
+
 class _Source:
     """A recording's joint states and commands, decoded only where asked (decoding every message of a 10-minute
     run with mcap_ros2 takes ~15 s; the replay needs the exact ones only at its windows' starts)."""
@@ -203,8 +208,8 @@ class ReplayRun:
 
     @property
     def gap(self) -> float:
-        """The longest time between two cycles that is one cycle's hold (s): :data:`GAP` or :data:`GAP_PERIODS`."""
-        return max(GAP, GAP_PERIODS / self.config.rate_hz)
+        """The longest time between two cycles that is one cycle's hold (s): :func:`longest_held`."""
+        return longest_held(self.config.rate_hz)
 
     def gaps(self) -> NDArray[np.intp]:
         """Indices k of the cycles followed by a gap (the next cycle, k + 1, begins a new window)."""
@@ -273,9 +278,10 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
     recording = read_recording(path)
     recorded = recording_robot(recording)
     if robot is not None and not same_robot(robot, recorded):
+        what = "with other joint limits than" if tuple(robot.joint_names) == tuple(recorded.joint_names) else "not"
         raise ReplayError(
             f"{Path(path).name} records robot {recorded.name!r} (joints {', '.join(recorded.joint_names)}), "
-            f"not {robot.name!r}: replay it on its own model (omit --robot) or pick its recordings"
+            f"{what} {robot.name!r}: replay it on its own model (omit --robot) or pick its recordings"
         )
     robot = robot or recorded
     notes = list(recording.problems)
@@ -310,7 +316,7 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
         times = np.arange(state_times[0], state_times[-1], 1.0 / config.rate_hz)
     if commands is None:
         notes.append("no commands recorded: each window starts from rest")
-    between, longest_hold = np.diff(times), max(GAP, GAP_PERIODS / config.rate_hz)
+    between, longest_hold = np.diff(times), longest_held(config.rate_hz)
     if (between > longest_hold).any():
         notes.append(
             f"{int((between > longest_hold).sum())} gap(s) without cycles longer than {longest_hold:g} s (the longest "
@@ -408,7 +414,8 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
 def _cycle_kinds(recording: Recording, status: Topic | None, times: Array, notes: list[str]) -> tuple[Mask, Mask]:
     """Per cycle at ``times``: the node was paused; it tracked a pose target (the code and command kind of the
     last status at or before the cycle, read in bulk by :class:`~gdls_ik.recording.fields.FieldReader`: the
-    cycle's own, or with status_decimation the last one published, which a change of code always is)."""
+    cycle's own, or with status_decimation the last one published, which a change of code or of command kind
+    always is)."""
     cycles = len(times)
     paused, pose = np.zeros(cycles, dtype=bool), np.zeros(cycles, dtype=bool)
     if status is None or status.count == 0:
