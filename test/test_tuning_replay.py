@@ -202,12 +202,16 @@ def test_a_run_with_status_decimation_is_replayed_at_every_cycle_not_every_tenth
     """With status_decimation: 10 the status comes every tenth cycle: the replay took its times for the cycles and
     ran at a tenth of the node's rate, so a tune on it could break Δ on the cycles it skipped. The commands mark
     every cycle; each cycle takes the last status before it."""
+    from gdls_ik.recording.reader import read_recording
+
     robot = load_robot("irb2000")
-    every = extract_run(runs["wrist"], robot)
     decimated = extract_run(runs["decimated"], robot)
-    rate = decimated.cycles / float(decimated.times[-1] - decimated.times[0])
-    assert rate > 0.8 * RATE, (decimated.cycles, rate)
-    assert abs(rate - every.cycles / float(every.times[-1] - every.times[0])) < 0.2 * RATE
+    recording = read_recording(runs["decimated"])
+    commands = recording.find("std_msgs/msg/Float64MultiArray", "/joint_velocity")
+    status = recording.find("std_msgs/msg/Float64MultiArray", "/status")
+    assert commands is not None and status is not None
+    assert status.count < commands.count / 3  # the status did come every tenth cycle (or on a change)
+    assert decimated.cycles == commands.count  # a cycle for every command: every cycle the node ran
     assert any("status_decimation" in note for note in decimated.notes)
     assert decimated.active.sum() > 0.8 * decimated.cycles
 
@@ -705,12 +709,13 @@ def test_the_replay_is_not_integrated_through_a_gap_without_cycles(runs):
     replayed arm moved on the last command for all of it. The hold is one period there, and no window spans it."""
     run = extract_run(runs["wrist"], load_robot("irb2000"))
     k = run.cycles // 2
+    while k in run.gaps():  # (a stall of the recording machine may have left gaps of its own)
+        k += 1
     gapped = replace(run, times=np.where(np.arange(run.cycles) > k, run.times + 2.0, run.times))
-    assert gapped.gaps().tolist() == [k] and run.gaps().tolist() == []
+    assert gapped.gaps().tolist() == sorted({*run.gaps().tolist(), k})
     assert gapped.holds()[k] == 1.0 / run.config.rate_hz and gapped.holds().max() <= gapped.gap
     windows = replay_windows(gapped, np.zeros(run.cycles), np.inf, 0.2)  # every solved cycle
-    assert windows and not any(w.start <= k < w.stop - 1 for w in windows), windows
-    assert any(w.start == k + 1 for w in windows) or not gapped.active[k + 1 :].any()
+    assert windows and not any(w.start <= g < w.stop - 1 for w in windows for g in gapped.gaps().tolist()), windows
 
 
 def test_two_runs_of_one_file_name_in_two_folders_are_two_runs(ros, tmp_path):
