@@ -728,3 +728,26 @@ def test_two_runs_of_one_file_name_in_two_folders_are_two_runs(ros, tmp_path):
     _check_held_out([str(first)], [str(second)])  # not refused
     with pytest.raises(GdlsIkError, match="tunes on"):
         _check_held_out([str(first)], [str(first)])
+
+
+def test_held_out_scores_equal_but_for_rounding_do_not_refuse_the_write(runs, tmp_path, monkeypatch):
+    """Held-out scores of ~1e-18 (both sets the pseudo-inverse there) differ in their last bits: 3.69e-18 against
+    3.59e-18 was "worse", and nothing was written. Scores within 1e-9 of the problem's scale are equal."""
+    from gdls_ik.tuning import cli
+
+    score = cli._score
+    calls: list[int] = []
+
+    def scored(problem, values, settings):  # the real training scores; held-out ones at the rounding level
+        objective, peak, penalised_score = score(problem, values, settings)
+        calls.append(1)
+        held_out = len(calls) % 2 == 0  # each row: training first, then held-out
+        if not held_out:
+            return objective, peak, penalised_score
+        return 3.69e-18 if len(calls) == 2 else 3.59e-18, peak, 3.69e-18 if len(calls) == 2 else 3.59e-18
+
+    monkeypatch.setattr(cli, "_score", scored)
+    out_file = tmp_path / "tuned.yaml"
+    args = ("--from-recording", str(runs["wrist"]), "--holdout", str(runs["fast"]), "--out", str(out_file), *SMALL_GA)
+    code, _, err = tune_cli(*args)
+    assert len(calls) == 4 and code == 0 and out_file.exists(), (code, err)

@@ -337,6 +337,11 @@ def current_values(runs: list[ReplayRun], method: str) -> tuple[dict[str, float]
     return {p: float(getattr(defaults, p)) for p in names}, "the paper's (ik_node's defaults)"
 
 
+#: Held-out scores closer than this fraction of the problem's scale (the training and held-out objectives) are
+#: equal: the tuned values are not worse.
+HELD_OUT_RESOLUTION = 1e-9
+
+
 def _score(problem: ReplayObjective, values: dict[str, float], settings: TuneSettings) -> tuple[float, float, float]:
     """(objective, peak ‖q̇*‖, penalised score) of one parameter set."""
     evaluation = problem.evaluate({p: np.array([v]) for p, v in values.items()})
@@ -502,13 +507,18 @@ def _held_out_is_worse(
     rows = [("tuned", tuned), (f"current ({source})", current)]
     print(f"{'parameters':<44} {'training':>12} {'held-out':>12} {'held-out peak ‖q̇*‖':>20}")
     scores = {}
+    trained = []
     for label, values in rows:
         train, _, _ = _score(training, values, chosen)
         held_value, held_peak, held_score = _score(holdout, values, chosen)
         scores[label] = held_score
+        trained.append(abs(train))
         text = "  ".join(f"{k} {v:.4g}" for k, v in values.items())
         print(f"{label + ': ' + text:<44} {train:>12.6g} {held_value:>12.6g} {held_peak:>20.4g}")
-    worse = scores["tuned"] > scores[rows[1][0]]
+    # worse by more than rounding: 1e-9 of the problem's scale (held-out scores of ~1e-18, both candidates the
+    # pseudo-inverse there, differ by their last bits)
+    resolution = HELD_OUT_RESOLUTION * max(*trained, *(abs(v) for v in scores.values()))
+    worse = scores["tuned"] > scores[rows[1][0]] + resolution
     if worse and not args.force:
         print(
             f"{PROG}: not written: the tuned values score {scores['tuned']:.6g} on the held-out runs, worse than the current "
