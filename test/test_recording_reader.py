@@ -235,3 +235,52 @@ def test_the_largest_chunk_the_node_may_write_is_one_the_review_inflates():
 
     largest = default_schema()["ik_node"]["recording.chunk_size"].domain.high
     assert largest + 2 * MAX_MESSAGE_BYTES <= MAX_CHUNK
+
+
+def test_records_the_scan_does_not_need_are_skipped_unread_and_huge_definitions_refused(tmp_path, monkeypatch):
+    """Every record up to 2 GiB was read whole, used or not: a 300 MB attachment took the review to 455 MB, a
+    200 MB metadata value to 748 MB. Attachments and indexes are now skipped over; a metadata (or schema,
+    channel) record above MAX_DEFINITION is skipped with a note; the messages are read as before."""
+    from mcap.writer import Writer
+
+    from gdls_ik.recording import scan
+    from gdls_ik.recording.scan import MAX_DEFINITION, Scanner
+
+    path = tmp_path / "big.mcap"
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start("ros2", "test")
+        writer.add_attachment(1, 1, "blob", "application/octet-stream", bytes(MAX_DEFINITION + 1024))
+        writer.add_metadata("huge", {"value": "x" * (MAX_DEFINITION + 1024)})
+        schema = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        channel = writer.register_channel("/text", "cdr", schema)
+        writer.add_message(channel, 5, b"\x00\x01\x00\x00\x02\x00\x00\x00a\x00", 5)
+        writer.finish()
+    reads: list[int] = []
+    opened = scan.open_regular
+
+    class Counted:
+        def __init__(self, stream):
+            self._stream = stream
+
+        def read(self, size=-1):
+            data = self._stream.read(size)
+            reads.append(len(data))
+            return data
+
+        def __getattr__(self, name):
+            return getattr(self._stream, name)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self._stream.close()
+
+    monkeypatch.setattr(scan, "open_regular", lambda p: Counted(opened(p)))
+    scanner = Scanner([path], check_crcs=False)
+    blocks = list(scanner.blocks())
+    assert reads  # the scan's reads were counted (not vacuous)
+    assert sum(len(block.log_time) for block in blocks) == 1
+    assert any("above the" in damage.reason for damage in scanner.damage), scanner.damage
+    assert max(reads) < MAX_DEFINITION  # neither the attachment nor the metadata value was read

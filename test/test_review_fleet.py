@@ -166,3 +166,15 @@ def test_a_worker_that_dies_leaves_each_unreviewed_run_a_row_that_says_so(fleet,
     rows = review_fleet(fleet, jobs=2)
     assert len(rows) == len(fleet_runs(fleet)) >= 2
     assert all(row.error and "worker process died" in row.error for row in rows)
+
+
+def test_a_folder_named_relative_to_the_working_directory_notes_no_file_a_copy_of_itself(fleet, monkeypatch):
+    """``gdls-review .``: the listing's relative paths were not the resolved ones a run's files are named by, so
+    every file was "a copy of" itself, each hashed twice."""
+    from gdls_ik.review.fleet import find_runs
+
+    absolute_runs, absolute_notes = find_runs(fleet)
+    monkeypatch.chdir(fleet.parent)
+    runs, notes = find_runs(Path(fleet.name))
+    assert not any("is a copy of" in note for note in notes), notes
+    assert notes == absolute_notes and [[p.name for p in run] for run in runs] == [[p.name for p in r] for r in absolute_runs]

@@ -53,6 +53,14 @@ _CHUNK_HEAD = struct.Struct("<QQQII")  # start, end, uncompressed size, crc, com
 _FOOTER_SIZE = 9 + 20  # opcode, length, summary_start, summary_offset_start, summary_crc
 _COMPRESSIONS = {b"", b"zstd", b"lz4"}
 _SCAN_WINDOW = 1 << 20
+#: The records the scan reads (the others are skipped over: a 300 MB attachment costs no memory).
+_READ_OPCODES = frozenset({OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_METADATA})
+#: The largest header, schema, channel or metadata record read (bytes): the recorder's are kilobytes (its
+#: metadata holds the robot model, ~1 MB for a URDF of 1000 links), so memory stays bounded by this and the chunks.
+MAX_DEFINITION = 16 << 20
+#: A chunk record above this holds more than a MAX_CHUNK chunk can compress to (with room for its head); a loose
+#: message is held to it too.
+_MAX_CHUNK_RECORD = MAX_CHUNK + (1 << 20)
 #: Sequence numbers are MCAP's u32: one more than half the range below the last one is a wrap, not a repeat.
 _HALF_RANGE = 1 << 31
 
@@ -221,6 +229,18 @@ class Scanner:
                     return
                 self._damaged(path, offset, f"damaged record (opcode {opcode:#x}, length {length}): skipped to byte {following}")
                 offset = following
+                stream.seek(offset)
+                continue
+            if opcode not in _READ_OPCODES:  # indexes, statistics, attachments…: not needed, never read into memory
+                offset = end
+                stream.seek(offset)
+                continue
+            bound = _MAX_CHUNK_RECORD if opcode in (OP_CHUNK, OP_MESSAGE) else MAX_DEFINITION
+            if length > bound:  # read whole it would take that much memory: another writer's, or damage
+                self._damaged(
+                    path, offset, f"a record of {length} bytes (opcode {opcode:#x}), above the {bound} read here: skipped"
+                )
+                offset = end
                 stream.seek(offset)
                 continue
             body = stream.read(length)

@@ -133,8 +133,11 @@ def find_runs(folder: Path) -> tuple[list[list[Path]], list[str]]:
     runs: list[list[Path]] = []
     named: list[list[Path]] = []
     taken: set[Path] = set()
-    for entry in entries:
-        if not entry.name.endswith(EXTENSION) or entry.is_symlink() or not entry.is_file() or entry in taken:
+    for listed in entries:
+        if not listed.name.endswith(EXTENSION) or listed.is_symlink() or not listed.is_file():
+            continue
+        entry = listed.resolve()  # as run_files names a run's files: a relative folder's entries are the same paths
+        if entry in taken:
             continue
         try:
             files = run_files(entry)
