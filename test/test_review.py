@@ -269,6 +269,9 @@ def test_a_damaged_middle_keeps_what_precedes_and_follows_it(tmp_path, irb):
     assert 400 < recording.topics["/joint_states"].count < 500  # one chunk of ~20 cycles lost, not the rest
     review = review_recording(damaged, draw_figures=False)
     assert "DAMAGED" in review.summary and review.analyses[0].metrics is not None
+    # the lost chunk is lost data, not a gap in the twists (a stalled sender): the same gaps as the whole file
+    whole = review_recording(path, draw_figures=False).analyses[0]
+    assert review.analyses[0].command_gaps == whole.command_gaps, (review.analyses[0].command_gaps, whole.command_gaps)
 
 
 def test_corrupt_bytes_are_reported_and_skipped_never_turned_into_numbers(tmp_path, irb, capsys):

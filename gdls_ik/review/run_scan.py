@@ -205,12 +205,17 @@ class RunScan:
             self.tracking.add(robot, states, twist_lookup, self.twists.total > 0, spans)
 
     def _twist_gaps(self, times: Array) -> None:
-        """Gaps between twists longer than command_timeout."""
+        """Gaps between twists longer than command_timeout (not where damage took the messages: lost data is
+        said as such, not as a stalled sender)."""
         timeout = self.setup.command_timeout
         if len(times) and timeout:
             every = np.concatenate([[self._last_twist], times]) if self._last_twist is not None else times
             steps = np.diff(every)
+            lost = self.damaged_spans()
             for i in np.flatnonzero(steps > float(timeout)):
+                start, end = float(every[i]), float(every[i] + steps[i])
+                if any(a < end and b > start for a, b in lost):
+                    continue
                 self.gap_count += 1
                 if len(self.command_gaps) < MAX_EVENTS:
                     self.command_gaps.append((float(every[i]), float(steps[i])))
