@@ -86,6 +86,7 @@ def write_rollout(
     tool_frame: str = "",
     record_status: bool = True,
     parameter_change: tuple[float, str, float] | None = None,
+    status_every: int = 1,
 ) -> None:
     """Row ``row`` of ``result`` as a recording: one cycle per step, every topic, with optional receive jitter.
 
@@ -94,6 +95,8 @@ def write_rollout(
     ``flush_every``: flush after that many cycles (the recorder's periodic flush). ``pace``: sleep per cycle.
     ``tool_frame``: publish TwistStamped in that frame (the writer must be ``stamped``), rotated from the base.
     ``record_status``: record ik_node's status topic. ``parameter_change``: (t, name, value) as a /parameter_events message.
+    ``status_every``: the status every that many cycles and at each change of code, as ik_node records it with
+    ``status_decimation`` (which the caller puts in ``parameters``).
     """
     import time
 
@@ -109,7 +112,9 @@ def write_rollout(
     poses = robot.forward(result.q[:, row])
     steps = len(result.times)
     extra = round(stale_for / result.dt)
+    last_code = None
     for k in range(steps + extra):
+        k_cycle = k
         t = k * result.dt
         stamp = start_ns + round(t * 1e9)
         jitter = int(rng.integers(0, jitter_ns + 1)) if jitter_ns else 0
@@ -164,8 +169,9 @@ def write_rollout(
         status.layout.dim = [MultiArrayDimension(label=STATUS_LABEL, size=len(STATUS_FIELDS), stride=len(STATUS_FIELDS))]
         error = 0.0 if stale else float(np.linalg.norm(result.cartesian_error[k, row]))
         status.data = pack_status(code, sigma, damping, error, float(np.linalg.norm(qdot)), 1.0)
-        if record_status:
+        if record_status and (k_cycle % status_every == 0 or code != last_code):
             writer.add("/ik_node/status", status, log + 3000)
+            last_code = code
         if k % 50 == 0:
             diagnostics = DiagnosticArray()
             diagnostics.status = [DiagnosticStatus(name="ik_node", message="ok")]

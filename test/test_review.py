@@ -516,3 +516,23 @@ def test_a_folder_of_one_run_with_csv_and_sort_is_the_fleet_table(tmp_path, irb,
     assert "1 run(s), 1 reviewed" in capsys.readouterr().out
     (row,) = list(csv.DictReader(table.open()))
     assert row["run"] == "run" and float(row["peak_qdot"]) > 0
+
+
+def test_a_run_recorded_with_status_decimation_is_reviewed_at_every_cycle(tmp_path, irb):
+    """With status_decimation: 10 the status comes every tenth cycle (and at each change of code): the review
+    took the status' times for the cycles, so it counted a tenth of them and measured q̈ over ten-cycle steps
+    (0.838 → 0.132 rad/s² in one run). The commands mark every cycle; each takes the last status before it."""
+    every = review_recording(record(tmp_path / "every" / "run.mcap", irb), draw_figures=False).analyses[0]
+    decimated_path = record(
+        tmp_path / "decimated" / "run.mcap", irb, parameters={**GDLS, "status_decimation": 10}, status_every=10
+    )
+    decimated = review_recording(decimated_path, draw_figures=False).analyses[0]
+    assert sum(decimated.status_counts.values()) < sum(every.status_counts.values()) / 3  # decimated indeed
+    assert every.metrics is not None and decimated.metrics is not None and decimated.trace is not None
+    assert len(decimated.trace.times) == len(every.trace.times)
+    assert decimated.metrics.peak_joint_acceleration == pytest.approx(every.metrics.peak_joint_acceleration, rel=1e-9)
+    assert decimated.metrics.peak_joint_velocity == pytest.approx(every.metrics.peak_joint_velocity, rel=1e-12)
+    from gdls_ik.review.summary import run_table
+
+    line = run_table(decimated).splitlines()[1]
+    assert line.startswith("500 cycles (51 status messages: status_decimation 10)"), line

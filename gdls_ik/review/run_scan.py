@@ -29,7 +29,7 @@ from gdls_ik.review.channels import Roles, TopicCounts
 from gdls_ik.review.checks import Checks
 from gdls_ik.review.cycles import Cycles, Tracking
 from gdls_ik.review.frames import TwistFrames
-from gdls_ik.review.series import Buffer, Decimated, gaps
+from gdls_ik.review.series import Buffer, Decimated, Series, gaps
 from gdls_ik.review.setup import RunSetup
 from gdls_ik.review.source import FLOAT64_ARRAY, JOINT_STATE, TWIST, TWIST_STAMPED, Block, FieldReader, Scanner
 from gdls_ik.review.status_summary import MAX_EVENTS, StatusSummary
@@ -77,6 +77,9 @@ class RunScan:
         self._latest = -np.inf
         self._last_twist: float | None = None
         self._last_status: float | None = None
+        # status_decimation (not a runtime parameter): the cycles are the commands', a status carried over windows
+        self._decimated = int(setup.parameters.get("status_decimation", 1) or 1) > 1
+        self._carried: tuple[float, Array] | None = None
 
     def seconds(self, ns: NDArray[np.int64]) -> Array:
         return (ns - self.start_ns).astype(float) * 1e-9
@@ -192,8 +195,14 @@ class RunScan:
         self.summary.add(status.times, status.rows, gaps(status.times, self._last_status, spans))
         if len(status):
             self._last_status = float(status.times[-1])
-        # the cycles: at the status times, or without a status topic at the commands'
-        base, status_rows = (status.times, status.rows) if self.status.total else (commands.times, None)
+        # the cycles: at the status times, or without a status topic at the commands'; with status_decimation > 1
+        # (a status every Nth cycle and at each change) at the commands', each with the last status before it
+        if not self.status.total:
+            base, status_rows = commands.times, None
+        elif self._decimated:
+            base, status_rows = self._statuses_at(commands.times, status)
+        else:
+            base, status_rows = status.times, status.rows
         after = base >= -1e-3  # cycles before the first twist are the idle start (1 ms: same-cycle receive order)
         if after.any() and len(command_lookup):
             rows = status_rows[after] if status_rows is not None else None
@@ -203,6 +212,19 @@ class RunScan:
         if robot is not None and len(states):
             self.positions.add(np.column_stack([states.times, states.rows]))
             self.tracking.add(robot, states, twist_lookup, self.twists.total > 0, spans)
+
+    def _statuses_at(self, times: Array, status: Series) -> tuple[Array, Array]:
+        """The cycles at ``times`` that have a status at or before them (this window's, or the last of the
+        windows before), and that status's row for each."""
+        status_times, rows = status.times, status.rows
+        if self._carried is not None:  # the last status of the windows before
+            status_times = np.concatenate([[self._carried[0]], status_times])
+            rows = np.vstack([self._carried[1][None], rows])
+        if len(status.times):
+            self._carried = (float(status.times[-1]), status.rows[-1])
+        last = np.searchsorted(status_times, times, side="right") - 1
+        seen = last >= 0
+        return times[seen], rows[last[seen]]
 
     def _twist_gaps(self, times: Array) -> None:
         """Gaps between twists longer than command_timeout (not where damage took the messages: lost data is

@@ -170,7 +170,7 @@ def run_table(analysis: Analysis) -> str:
     return "\n".join(
         [
             f"{sum(t.count for t in analysis.topics)} messages: " + ", ".join(f"{t.name} {t.count}" for t in analysis.topics),
-            f"{sum(analysis.status_counts.values())} cycles{over}; status: {codes}",
+            f"{_cycle_line(analysis)}{over}; status: {codes}",
             "",
             "| peak ‖q̇‖ rad/s | max position error mm | final position error mm | time damped s | time velocity-limited s "
             "| min σ_min |",
@@ -179,3 +179,12 @@ def run_table(analysis: Analysis) -> str:
             f"| {analysis.status_time.get('VELOCITY_LIMITED', 0.0):.2f} | {analysis.min_sigma:.4f} |",
         ]
     )
+
+
+def _cycle_line(analysis: Analysis) -> str:
+    """How many cycles: one status a cycle, or with status_decimation the cycles of the trace (the commands')."""
+    statuses = sum(analysis.status_counts.values())
+    every = analysis.parameters.get("status_decimation", 1) if isinstance(analysis.parameters, dict) else 1
+    if isinstance(every, int) and every > 1 and analysis.trace is not None:
+        return f"{len(analysis.trace.times)} cycles ({statuses} status messages: status_decimation {every})"
+    return f"{statuses} cycles"
