@@ -7,7 +7,9 @@ with :func:`unpack_status`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from enum import IntEnum
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -137,6 +139,13 @@ def unpack_status(data: NDArray[np.float64] | list[float]) -> dict[str, NDArray[
     fields["lambda"] = array[..., 5:11]
     fields["sigma"] = array[..., 11:17]
     return fields
+
+
+def status_every(parameters: Mapping[str, Any]) -> int:
+    """How often a run's status was published, from its recorded parameters: every ``status_decimation``-th
+    cycle (and at each change of code or command kind; 1: every cycle). Not a runtime parameter: one a run."""
+    value = parameters.get("status_decimation", 1)
+    return value if isinstance(value, int) and not isinstance(value, bool) and value > 1 else 1
 
 
 def status_order(label: str, length: int) -> list[int] | None:

@@ -21,7 +21,7 @@ from mcap_ros2.decoder import DecoderFactory
 from numpy.typing import NDArray
 
 from gdls_ik.control.joint_state import MAX_POSITION, JointStateMatcher
-from gdls_ik.control.status import STATUS_FIELDS, status_order
+from gdls_ik.control.status import STATUS_FIELDS, status_every, status_order
 from gdls_ik.evaluation.metrics import StreamingMetrics
 from gdls_ik.exceptions import InvalidInputError
 from gdls_ik.recording.parameter_events import of_node
@@ -77,8 +77,8 @@ class RunScan:
         self._latest = -np.inf
         self._last_twist: float | None = None
         self._last_status: float | None = None
-        # status_decimation (not a runtime parameter): the cycles are the commands', a status carried over windows
-        self._decimated = int(setup.parameters.get("status_decimation", 1) or 1) > 1
+        # status_decimation: the cycles are the commands', a status carried over windows
+        self._decimated = status_every(setup.parameters) > 1
         self._carried: tuple[float, Array] | None = None
 
     def seconds(self, ns: NDArray[np.int64]) -> Array:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from gdls_ik.control.status import status_every
 from gdls_ik.evaluation.table_format import COLUMNS
 from gdls_ik.resolvers.methods import METHODS
 from gdls_ik.review.analysis import Analysis
@@ -184,7 +185,7 @@ def run_table(analysis: Analysis) -> str:
 def _cycle_line(analysis: Analysis) -> str:
     """How many cycles: one status a cycle, or with status_decimation the cycles of the trace (the commands')."""
     statuses = sum(analysis.status_counts.values())
-    every = analysis.parameters.get("status_decimation", 1) if isinstance(analysis.parameters, dict) else 1
-    if isinstance(every, int) and every > 1 and analysis.trace is not None:
+    every = status_every(analysis.parameters)
+    if every > 1 and analysis.trace is not None:
         return f"{len(analysis.trace.times)} cycles ({statuses} status messages: status_decimation {every})"
     return f"{statuses} cycles"

@@ -44,12 +44,12 @@ class StatusPublisher(WatchedPublisher):
     def encode(self, values: Sequence[float] | NDArray[np.float64]) -> bytes:
         return self._encoder.encode(values)
 
-    def due(self, code: StatusCode, status: Sequence[float] = ()) -> bool:
+    def due(self, code: StatusCode, status: Sequence[float]) -> bool:
         """Whether this cycle publishes its status: every ``every``-th cycle, and on a new code or command kind
         (``status``: the cycle's values), so that every status in between is the last one's (what the replay
         of a recording takes for the cycles without one)."""
         self._countdown -= 1
-        kind = status[_KIND] if len(status) > _KIND else None
+        kind = status[_KIND]
         if self._countdown <= 0 or code != self._code or kind != self._kind:
             self._countdown = self.every
             self._code, self._kind = code, kind

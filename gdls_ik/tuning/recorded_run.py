@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from gdls_ik.control.command import TwistValidator, tool_to_base, twist_frames
 from gdls_ik.control.config import IkConfig
 from gdls_ik.control.joint_state import JointStateMatcher
-from gdls_ik.control.status import STATUS_FIELDS, CommandKind, StatusCode, status_order
+from gdls_ik.control.status import STATUS_FIELDS, CommandKind, StatusCode, status_every, status_order
 from gdls_ik.control.twist_freshness import twist_is_fresh
 from gdls_ik.exceptions import GdlsIkError, InvalidInputError
 from gdls_ik.kinematics.robot import Robot, load_robot
@@ -301,7 +301,7 @@ def extract_run(path: str | Path, robot: Robot | None = None) -> ReplayRun:
     status_times = np.sort(status.times(recording.origin_ns)) if status is not None else None
     # The cycle instants: one status a cycle (no need to decode) unless status_decimation left cycles without
     # one; then the commands (the q̇ of every cycle) mark them.
-    decimated = int(parameters.get("status_decimation", 1) or 1) > 1  # (not a runtime parameter)
+    decimated = status_every(parameters) > 1
     if status_times is not None and (commands is None or not decimated):
         times = status_times
     elif commands is not None:
