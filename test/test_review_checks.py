@@ -300,3 +300,21 @@ def test_a_pose_recorded_before_its_joint_state_waits_for_it():
     check.states(block, np.arange(1), q[None, :])
     (note,) = check.notes()
     assert "50.00 mm" in note and "over 1 sample(s) matched by header stamp" in note
+
+
+def test_a_rate_check_whose_intervals_are_mostly_zero_says_so_instead_of_failing():
+    """Per-cycle outputs at the same instants twice (a run's files overlapping in time): the median interval is
+    0. Before, the note divided by it and the review of the run failed (ZeroDivisionError)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from gdls_ik.recording.scan import Block
+    from gdls_ik.review.checks import MIN_INTERVALS, RateCheck
+
+    check = RateCheck(SimpleNamespace(parameters={"rate_hz": 100.0, "trigger": "timer"}))  # type: ignore[arg-type]
+    times = np.repeat(np.arange(MIN_INTERVALS) * 10_000_000, 2).astype(np.int64)  # each instant twice
+    empty = np.zeros(len(times), dtype=np.int64)
+    check.add(Block(b"", empty, times, times, empty, empty), 0, "/joint_velocity_cmd")
+    (note,) = check.notes()
+    assert "rate_hz 100 disagrees" in note and "came every 0 ms" in note and "most at the instant of another" in note

@@ -225,9 +225,11 @@ class RateCheck:
             rule = f"trigger timer runs one every 1/rate_hz = {period * 1000:.3g} ms"
         if not wrong:
             return []
+        # A median of 0: most messages share their instant with another (files of a run that overlap in time).
+        hz = f"{1 / median:.4g} Hz" if median > 0 else "most at the instant of another"
         return [
             f"the recorded rate_hz {self._rate:g} disagrees with the stamps: {self._topic}, published every cycle, "
-            f"came every {median * 1000:.3g} ms (median of {len(intervals)} intervals; {1 / median:.4g} Hz); {rule}"
+            f"came every {median * 1000:.3g} ms (median of {len(intervals)} intervals; {hz}); {rule}"
         ]
 
 
