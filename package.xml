@@ -37,7 +37,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
-  <!-- pygad, mcap and mcap-ros2-support have no rosdep key yet: `pip install -r requirements.txt`. -->
+  <!-- pygad, mcap, mcap-ros2-support and foxglove-sdk have no rosdep key yet: `pip install -r requirements.txt`. -->
   <exec_depend>pinocchio</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -125,6 +125,7 @@ setup(
         "pygad",
         "mcap",
         "mcap-ros2-support",
+        "foxglove-sdk",  # the recording's writer (gdls_ik.recording.file_writer): mcap-rust
         "lz4",  # the review reads and checks chunks itself (gdls_ik.recording.reader)
         "zstandard",
         "matplotlib",

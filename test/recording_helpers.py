@@ -16,7 +16,7 @@ import yaml
 from gdls_ik.control.status import STATUS_FIELDS, STATUS_LABEL, StatusCode, pack_status
 from gdls_ik.kinematics.robot import Robot
 from gdls_ik.recording.file_writer import RecordingFile
-from gdls_ik.ros.msg_definitions import message_definition, starts_with_header
+from gdls_ik.ros.msg_definitions import message_definition
 from gdls_ik.simulation.rollout import Rollout
 
 
@@ -37,8 +37,7 @@ class ContractWriter:
         self.recorder = RecordingFile(path, chunk_size=chunk_size)
         topics = dict(self.TOPICS, **({"/twist_cmd": "geometry_msgs/msg/TwistStamped"} if stamped else {}))
         self.channels = {
-            topic: self.recorder.add_channel(topic, name, message_definition(name), stamped=starts_with_header(name))
-            for topic, name in topics.items()
+            topic: self.recorder.add_channel(topic, name, message_definition(name)) for topic, name in topics.items()
         }
 
     def metadata(self, values: dict[str, str]) -> None:

@@ -1,6 +1,6 @@
-"""A recorded run without ROS (gdls_ik.recording.run.RunWriter, and its writer thread): the folder cap kept at
-every moment, files owned by the process writing them, oversized messages recorded as summaries, a killed
-writer's file read up to its last flush, the health a node's diagnostics show."""
+"""A recorded run without ROS (gdls_ik.recording.run.RunWriter): the folder cap kept at every moment, files owned
+by the process writing them, oversized messages recorded as summaries, a cycle's messages recorded in one call,
+a killed writer's file read up to its last flush, the health a node's diagnostics show."""
 
 from __future__ import annotations
 
@@ -16,7 +16,6 @@ from pathlib import Path
 
 from rclpy.serialization import deserialize_message, serialize_message
 
-from gdls_ik.recording.background import BackgroundWriter
 from gdls_ik.recording.file_writer import is_locked
 from gdls_ik.recording.reader import read_recording
 from gdls_ik.recording.run import RunWriter, TopicSpec
@@ -200,18 +199,17 @@ _KILLED = textwrap.dedent(
     """
     import sys, time
     from pathlib import Path
-    from gdls_ik.recording.background import BackgroundWriter
     from gdls_ik.recording.run import RunWriter, TopicSpec
     from gdls_ik.ros.msg_definitions import message_definition
     topics = {"status": TopicSpec("/status", "std_msgs/msg/Float64MultiArray",
                                   message_definition("std_msgs/msg/Float64MultiArray"))}
     run = RunWriter.start(Path(sys.argv[1]), "killed.mcap", topics, {"node": "/ik_node"})
-    writer = BackgroundWriter(run, flush_period=0.1)
     k = 0
-    while True:  # a 1 kHz node's status, numbered in its data
-        writer.put("status", b"\\x00\\x01\\x00\\x00" + k.to_bytes(8, "little") + bytes(150), 1_000_000 + k)
+    while True:  # a 1 kHz node's status, numbered in its data, flushed every 100 messages as a node's timer does
+        run.record("status", b"\\x00\\x01\\x00\\x00" + k.to_bytes(8, "little") + bytes(150), 1_000_000 + k)
         k += 1
         if k % 100 == 0:
+            run.flush()
             print(k, flush=True)
         time.sleep(0.001)
     """
@@ -222,7 +220,7 @@ def test_a_writer_killed_with_sigkill_leaves_what_it_flushed(tmp_path):
     process = subprocess.Popen([sys.executable, "-c", _KILLED, str(tmp_path)], stdout=subprocess.PIPE, text=True)
     assert process.stdout is not None
     queued = 0
-    while queued < 1500:  # ~1.5 s of messages, counted (not timed)
+    while queued < 1500:  # ~1.5 s of messages, counted (not timed): each line after a flush
         queued = int(process.stdout.readline())
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
@@ -230,91 +228,41 @@ def test_a_writer_killed_with_sigkill_leaves_what_it_flushed(tmp_path):
     assert not recording.complete and recording.damage and recording.damage[-1].torn
     numbers = [int.from_bytes(d[4:12], "little") for d in recording.topics["/status"].data]
     assert numbers == list(range(len(numbers)))  # what it holds, in order, nothing made up
-    # at most a flush period (0.1 s: ~100 messages at 1 kHz) and what was queued is lost, on a busy machine more
-    assert len(numbers) >= queued - 1000, (len(numbers), queued)
+    # what was flushed is kept: at most the 100 messages since the last flush are lost
+    assert len(numbers) >= queued, (len(numbers), queued)
 
 
-def test_the_writer_thread_counts_what_it_drops_and_reports_failure(tmp_path):
-    run = _start(tmp_path)
-    writer = BackgroundWriter(run, flush_period=10.0, wake_period=10.0, capacity=10_000)
-    for k in range(200):  # ~100 bytes each: the queue holds ~100 of them until the thread wakes
-        writer.put("twist_cmd", _twist(k) + bytes(40), k)
-    assert writer.health.dropped > 50 and writer.health.ok
-    assert str(writer.health).startswith("ok, ") and "dropped" in str(writer.health)
-    writer.flush()
-    writer.close()
-    recording = read_recording(run.path)
-    assert recording.topics["/twist_cmd"].count == 200 - writer.health.dropped
+def test_a_failed_run_says_why(tmp_path):
     failed = _start(tmp_path, name="failed.mcap")
+    assert str(failed.health) == "ok"
     failed.fail("disk on fire")
     assert str(failed.health) == "failed: disk on fire" and not failed.health.ok
 
 
-def test_a_cycles_messages_are_queued_as_one_batch_in_order_dropped_whole_when_they_do_not_fit(tmp_path):
-    """put_all hands a cycle's messages over as one queue item: in order, unset log times the hand-over time,
-    and a batch the queue cannot hold dropped whole and counted (never a cycle recorded in part)."""
-    import collections
-
-    run = _start(tmp_path)
-    writer = BackgroundWriter(run, flush_period=10.0, wake_period=10.0, capacity=1_000)
-    pending: collections.deque = collections.deque()
-    before = time.time_ns()
-    pending.extend([("twist_cmd", _twist(0), 5), ("twist_cmd", _twist(1), None), ("twist_cmd", _twist(2), 7)])
-    writer.put_all(pending)
-    after = time.time_ns()
-    assert not pending
-    pending.extend([("twist_cmd", _twist(10 + k), 100 + k) for k in range(20)])  # 20 × 52 bytes: more than is left
-    writer.put_all(pending)
-    assert not pending and writer.health.dropped == 20
-    writer.close()
-    topic = read_recording(run.path).topics["/twist_cmd"]
-    assert [deserialize_message(d, type(twist_message([0.0] * 6))).linear.x for d in topic.data] == [0.0, 1e-4, 2e-4]
-    assert topic.log_times[0] == 5 and before <= topic.log_times[1] <= after and topic.log_times[2] == 7
-
-
-def test_a_message_too_large_for_the_writer_queue_still_reaches_the_file_as_its_summary(tmp_path):
-    """A 9 MB JointState is recorded as its summary, so it takes the queue's room of a summary: before, its
-    bytes counted whole against the 8 MiB queue and the cycle's batch was dropped — the refused message's
-    summary and the cycle's other messages with it."""
+def test_a_cycles_messages_are_recorded_in_one_call_in_order(tmp_path):
+    """record_all takes a cycle's messages in order (a log time of None: the time of the call), a new topic's
+    first message and a refused one's summary among them, and empties what it was given."""
     import collections
 
     from sensor_msgs.msg import JointState
 
-    huge = bytes(serialize_message(JointState(name=[f"joint_{i:06d}" for i in range(450_000)])))
-    assert len(huge) > 9_000_000
     run = _start(tmp_path)
-    writer = BackgroundWriter(run, flush_period=10.0, wake_period=10.0)  # the default capacity (8 MiB)
-    pending: collections.deque = collections.deque([("twist_cmd", _twist(1), 10), ("joint_states", huge, 20)])
-    writer.put_all(pending)
-    writer.put("joint_states", huge, 30)
-    writer.close()
-    assert writer.health.dropped == 0, writer.health
+    pending: collections.deque = collections.deque()
+    before = time.time_ns()
+    pending.extend([("twist_cmd", _twist(0), 5), ("twist_cmd", _twist(1), None), ("twist_cmd", _twist(2), 7)])
+    run.record_all(pending)
+    after = time.time_ns()
+    assert not pending
+    huge = bytes(serialize_message(JointState(name=["j"] * 20_000)))  # above the 64 KiB recorded whole
+    pending.extend([("joint_states", huge, 8), ("twist_cmd", _twist(3), 9)])
+    run.record_all(pending)
+    assert not pending
+    run.close()
     recording = read_recording(run.path)
-    assert recording.topics["/twist_cmd"].count == 1 and recording.topics["/joint_states"].count == 0
-    assert recording.topics["/recording_refused"].log_times == [20, 30]
-
-
-def test_a_close_that_times_out_with_the_thread_still_writing_says_so(tmp_path):
-    """close() once returned silently while the writer thread was still writing: the process could exit under it,
-    tearing the file, with the health still ok."""
-    run = _start(tmp_path)
-    release = threading.Event()
-    record = run.record
-
-    def slow(*args):
-        release.wait(5.0)  # a disk that stalls
-        return record(*args)
-
-    run.record = slow  # type: ignore[method-assign]
-    writer = BackgroundWriter(run, flush_period=0.01, wake_period=0.01)
-    writer.put("twist_cmd", _twist(0), 0)
-    time.sleep(0.1)  # the thread has taken the message and is stuck writing it
-    writer.close(timeout=0.05)
-    try:
-        assert not writer.health.ok
-        assert "still writing" in str(writer.health)
-    finally:
-        release.set()
+    topic = recording.topics["/twist_cmd"]
+    assert [round(deserialize_message(d, type(twist_message([0.0] * 6))).linear.x * 1e4) for d in topic.data] == [0, 1, 2, 3]
+    assert topic.log_times[0] == 5 and before <= topic.log_times[1] <= after and topic.log_times[2:] == [7, 9]
+    assert recording.topics["/recording_refused"].log_times == [8]
 
 
 def test_a_topic_added_while_the_run_goes_is_recorded_in_this_file_and_every_later_one(tmp_path):
@@ -338,13 +286,11 @@ def test_a_topic_added_while_the_run_goes_is_recorded_in_this_file_and_every_lat
     recording = read_recording(run.path)
     assert recording.topics["/joint_position_cmd"].count == 400 and recording.topics["/twist_cmd"].count == 450
     assert "/elsewhere" not in recording.topics
-    ids = set()
-    for path in run.files[1:]:
+    for path in run.files[1:]:  # its channel in every later file (each file numbers its channels itself)
         with path.open("rb") as file:
             summary = make_reader(file).get_summary()
         assert summary is not None
-        ids |= {i for i, channel in summary.channels.items() if channel.topic == "/joint_position_cmd"}
-    assert ids == {run.channels["position"]}  # one id in every file of the run
+        assert [c.topic for c in summary.channels.values()].count("/joint_position_cmd") == 1
 
 
 def test_on_a_filesystem_without_flock_the_cap_says_why_it_cannot_make_room(tmp_path, monkeypatch):
@@ -381,3 +327,40 @@ def test_on_a_filesystem_without_flock_the_cap_says_why_it_cannot_make_room(tmp_
     assert "no finished file of this run is left" not in reason
     assert run.removed == [] and all(path.exists() for path in run.files)  # nothing removed that is unprovable
     assert _folder_bytes(tmp_path) <= 100_000
+
+
+def test_a_run_whose_files_number_their_channels_differently_reads_as_one_channel_a_topic(tmp_path):
+    """The writer numbers a file's channels in the order of their first message, and each file's sequence numbers
+    from 1: here the first file starts with a twist, the second with a joint state, so the ids are swapped. Before,
+    the scan took the ids of the first file for the whole run (the second file's twists read as joint states, and
+    its messages were dropped as repeats of the first file's sequence numbers)."""
+    from mcap.reader import make_reader
+    from sensor_msgs.msg import JointState
+
+    def state(k: int) -> bytes:
+        return bytes(serialize_message(JointState(name=["a"], position=[float(k)])))
+
+    run = _start(tmp_path, max_duration=60.0)
+    for k in range(5):
+        run.record("twist_cmd", _twist(k), 1_000 + k)
+        run.record("joint_states", state(k), 1_000 + k)
+    assert run.writer is not None
+    run.writer.opened_at -= 120.0  # two minutes old: the next flush splits
+    run.flush()
+    for k in range(5, 12):
+        run.record("joint_states", state(k), 1_000 + k)
+        run.record("twist_cmd", _twist(k), 1_000 + k)
+    run.close()
+    assert run.health.ok and len(run.files) == 2
+    ids = []
+    for path in run.files:
+        with path.open("rb") as file:
+            summary = make_reader(file).get_summary()
+        assert summary is not None
+        ids.append({c.topic: i for i, c in summary.channels.items()})
+    assert ids[0]["/twist_cmd"] == ids[1]["/joint_states"]  # the case: one id, another topic in each file
+    recording = read_recording(run.path)
+    assert recording.files == run.files and not recording.problems
+    twists = [round(m.linear.x * 1e4) for m in recording.messages("/twist_cmd")]
+    states = [round(m.position[0]) for m in recording.messages("/joint_states")]
+    assert twists == states == list(range(12))

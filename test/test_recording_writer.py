@@ -1,13 +1,12 @@
-"""A recording file (gdls_ik.recording.file_writer.RecordingFile, on the mcap library's Writer) read back by
-mcap's seeking and streaming readers with every CRC checked, by rclpy's deserialization and by our reader; its stamps, its lock,
-and a stream that fails."""
+"""A recording file (gdls_ik.recording.file_writer.RecordingFile, on mcap-rust through the Foxglove SDK) read back
+by mcap's seeking and streaming readers with every CRC checked, by rclpy's deserialization and by our reader; its
+times, its lock, and a stream that fails."""
 
 from __future__ import annotations
 
 import collections
 import io
 import random
-import struct
 import zlib
 
 import pytest
@@ -19,7 +18,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from gdls_ik.recording.file_writer import RecordingFile, is_locked
 from gdls_ik.recording.reader import read_recording
 from gdls_ik.ros.conversions import twist_message
-from gdls_ik.ros.msg_definitions import message_definition, starts_with_header
+from gdls_ik.ros.msg_definitions import message_definition
 
 TYPES = {
     "twist_cmd": "geometry_msgs/msg/Twist",
@@ -58,19 +57,11 @@ def _pending_messages(count: int) -> list[tuple[str, bytes, int]]:
     return out
 
 
-def _expected_publish_time(key: str, data: bytes, log_time: int) -> int:
-    if not starts_with_header(TYPES[key]):
-        return log_time
-    sec, nanosec = struct.unpack_from("<iI", data, 4)
-    stamp = sec * 1_000_000_000 + nanosec
-    return stamp if stamp > 0 else log_time
-
-
 def _write(path, pending, *, compression: str = "zstd", chunk_size: int = 2048) -> RecordingFile:
     writer = RecordingFile(path, chunk_size=chunk_size, compression=compression)
     writer.add_metadata({"robot": "irb2000", "run": "r"})
     channels = {
-        key: writer.add_channel(f"/{key}", name, message_definition(name), stamped=starts_with_header(name), count=5 * k)
+        key: writer.add_channel(f"/{key}", name, message_definition(name), count=5 * k)
         for k, (key, name) in enumerate(TYPES.items())
     }
     rng = random.Random(3)
@@ -109,12 +100,13 @@ def test_a_recording_file_reads_back_with_mcap_rclpy_and_our_reader(tmp_path, co
     assert summary is not None and summary.statistics is not None and summary.statistics.message_count == 2500
     assert {c.compression for c in summary.chunk_indexes} == {"" if compression == "none" else compression}
     got = [(c.topic, m.log_time, m.publish_time, m.sequence, m.data) for _, c, m in reader.iter_messages(log_time_order=False)]
-    sequences: dict[str, int] = {key: 5 * k for k, key in enumerate(TYPES)}
+    sequences: dict[str, int] = dict.fromkeys(TYPES, 0)
     want = []
     for key, message, log_time in pending:
         sequences[key] += 1
-        want.append((f"/{key}", log_time, _expected_publish_time(key, message, log_time), sequences[key], message))
-    assert got == want  # every message, its times and sequence numbers going on from count, in file order
+        want.append((f"/{key}", log_time, log_time, sequences[key], message))
+    assert got == want  # every message, publish time = log time, each channel's sequence from 1, in file order
+    assert writer.counts == {k: 5 * k + sequences[key] for k, key in enumerate(TYPES)}  # going on from count
     for (topic, *_, message), (key, *_) in zip(got, pending, strict=True):
         assert isinstance(deserialize_message(message, classes[topic[1:]]), classes[key])
     assert {m.name: m.metadata for m in reader.iter_metadata()} == {"gdls_ik": {"robot": "irb2000", "run": "r"}}
@@ -172,3 +164,15 @@ def test_a_failing_stream_closes_the_file_keeps_the_first_error_and_never_raises
     writer.flush()
     writer.close()
     assert "No space left" in writer.error
+
+
+def test_a_finished_file_leaves_nothing_of_itself_in_the_writer_library(tmp_path):
+    """foxglove.Channel keeps every channel in a module-level registry for the life of the process, and with it
+    the file's context: a node splitting its run every few minutes grew by its files' channels. The file makes
+    its channels through its context, which the registry never sees."""
+    from foxglove import channel as foxglove_channel
+
+    before = len(foxglove_channel._channels_by_id)
+    for k in range(5):
+        _write(tmp_path / f"run{k}.mcap", _pending_messages(20)).close()
+    assert len(foxglove_channel._channels_by_id) == before

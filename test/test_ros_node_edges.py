@@ -102,29 +102,35 @@ def test_a_description_the_parameters_do_not_fit_leaves_the_node_waiting_for_one
     assert node.controller is not None and node.robot is not None and node.robot.name == "irb2000"
 
 
-def test_messages_the_recording_queue_dropped_are_in_diagnostics(ros, clock, tmp_path):
-    """The writer thread's queue full (a slow disk): what it dropped is counted in recording_dropped_total and
-    makes the period a WARN, as the node's own backlog's drops are."""
+def test_messages_the_recording_backlog_dropped_are_in_diagnostics(ros, clock, tmp_path, monkeypatch):
+    """More messages between two cycles than the backlog holds (here 2): the oldest are dropped, counted in
+    recording_dropped_total, and make the period a WARN."""
+    import collections
+
     from diagnostic_msgs.msg import DiagnosticArray
+
+    from gdls_ik.ros import ik_recording
 
     overrides = {"robot": "irb2000", "recording.folder": str(tmp_path), "recording.file": "dropped.mcap"}
     node = ros.add(IkNode(overrides=overrides, **ros.kwargs()))
     node.own_the_clock()
     assert node.recorder is not None
-    node.recorder.writer.capacity = 0  # nothing fits: every message is dropped, counted
+    monkeypatch.setattr(ik_recording, "RECORD_BACKLOG", 2)
+    node.recording.backlog = collections.deque(maxlen=2)
     reports: list[DiagnosticArray] = []
     diagnostics = node._diagnostics_out.publisher
     publish = diagnostics.publish
     diagnostics.publish = lambda data: (reports.append(deserialize_message(data, DiagnosticArray)), publish(data))
     state = serialize_message(JointState(name=NAMES, position=GENERIC))
     for _ in range(5):
-        node._on_joint_state(state)
+        for _ in range(4):  # four joint states before the next cycle: two of them dropped
+            node._on_joint_state(state)
         node._run_cycle(clock.now)
         clock.now += PERIOD
     node._publish_diagnostics()
     status = reports[-1].status[0]
     values = {v.key: v.value for v in status.values}
-    assert int(values["recording_dropped_total"]) >= 10  # 5 joint states and 5 commands at least
+    assert int(values["recording_dropped_total"]) >= 10
     assert status.level != b"\x00" and "dropped" in status.message
 
 

@@ -101,7 +101,7 @@ def test_recording_reads_back_with_the_counts_published(ros, tmp_path):
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         header, summary = reader.get_header(), reader.get_summary()
-        assert header.profile == "ros2" and header.library.startswith("gdls_ik ")
+        assert header.profile == "ros2" and "mcap-rust/" in header.library  # the mcap project's writer
         assert {c.compression for c in summary.chunk_indexes} == {"zstd"} and len(summary.chunk_indexes) > 1
         by_topic = {c.topic: c for c in summary.channels.values()}
         ns = ros.namespace
@@ -113,6 +113,8 @@ def test_recording_reads_back_with_the_counts_published(ros, tmp_path):
             (f"{ns}/ee_pose", "geometry_msgs/msg/PoseStamped"),
             ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
         ]:
+            if topic == "/diagnostics" and topic not in by_topic:
+                continue  # a channel comes with its first message: the run may end before a diagnostics period
             channel = by_topic[topic]
             schema = summary.schemas[channel.schema_id]
             assert (schema.name, schema.encoding, channel.message_encoding) == (type_name, "ros2msg", "cdr")
@@ -134,14 +136,17 @@ def test_recording_reads_back_with_the_counts_published(ros, tmp_path):
         native = deserialize_message(message.data, Twist)
         assert [native.linear.x, native.linear.y, native.linear.z, native.angular.x, native.angular.y, native.angular.z] == sent
         assert value.linear.x == sent[0] and value.angular.y == sent[4]
-        assert message.publish_time == message.log_time  # unstamped: receive time
+        assert message.publish_time == message.log_time  # receive time
     states = decoded[f"{ns}/joint_states"]
-    assert [m.publish_time for m, _ in states] == sent_states  # stamped: the header stamp
+    assert all(m.publish_time == m.log_time for m, _ in states)  # the stamp stays in the message's bytes
+    assert [deserialize_message(m.data, JointState).header.stamp.sec for m, _ in states] == [t // 10**9 for t in sent_states]
     assert all(list(deserialize_message(m.data, JointState).position) == Q for m, _ in states)
     commands = decoded[f"{ns}/joint_velocity_cmd"]
     native = [deserialize_message(m.data, Float64MultiArray) for m, _ in commands]
     assert all(len(c.data) == 6 and np.isfinite(c.data).all() for c in native)
     assert [list(c.data) for c in native] == [list(v.data) for _, v in commands]
+    velocities = decoded[f"{ns}/ik_node/joint_velocity"]  # a velocity run: each cycle's command, byte for byte
+    assert len(velocities) == cycles and [m.data for m, _ in velocities] == [m.data for m, _ in commands][:cycles]
     status = decoded[f"{ns}/ik_node/status"]
     assert status[0][1].layout.dim[0].label == ",".join(STATUS_FIELDS)
     log_times = [m.log_time for m, _ in commands]
@@ -261,11 +266,6 @@ def test_sigkilled_run_is_readable_up_to_its_last_second(ros, tmp_path):
 STAMPS = [(-1, 0), (-(2**31), 999_999_999), (2**31 - 1, 2**32 - 1), (0, 0), (0, 1)]
 
 
-def _expected_publish_time(sec: int, nanosec: int, log_time: int) -> int:
-    stamp = sec * 1_000_000_000 + nanosec
-    return stamp if stamp > 0 else log_time
-
-
 def test_header_stamps_mcap_cannot_hold_stop_neither_the_node_nor_its_input(ros, tmp_path):
     """A PoseStamped or JointState stamped before 1970 once crashed the recorder (struct.error) and the node."""
     node = ros.add(
@@ -298,8 +298,9 @@ def test_header_stamps_mcap_cannot_hold_stop_neither_the_node_nor_its_input(ros,
     assert recording.complete
     for topic in ("joint_states", "ee_pose"):
         stored = recording.topics[f"{ros.namespace}/{topic}"]
-        expected = [_expected_publish_time(s, n, t) for (s, n), t in zip(STAMPS, stored.log_times, strict=True)]
-        assert list(stored.publish_times) == expected, topic
+        assert len(stored.log_times) == len(STAMPS) and list(stored.publish_times) == list(stored.log_times), topic
+        messages, _ = recording.decode(stored)
+        assert [(m.header.stamp.sec, m.header.stamp.nanosec) for m in messages] == STAMPS, topic  # kept as sent
     commands, _ = recording.decode(recording.topics[f"{ros.namespace}/joint_velocity_cmd"])
     assert any(np.any(m.data) for m in commands)  # the loop ran on those states
 
@@ -358,7 +359,8 @@ def test_a_recording_that_fails_mid_run_is_closed_and_reported_and_control_goes_
         def twists_on_disk() -> bool:
             stream(0.05)
             with contextlib.suppress(FileNotFoundError, RecordingError):
-                return read_recording(path).topics[f"{ros.namespace}/twist_cmd"].count > 0
+                twists = read_recording(path).topics.get(f"{ros.namespace}/twist_cmd")  # a channel with its first message
+                return twists is not None and twists.count > 0
             return False
 
         # the limit is set once twists are on disk (a fixed size raced the first chunk on a slow machine), and
@@ -458,15 +460,17 @@ def test_a_run_splits_by_size_and_by_duration_into_complete_files_read_as_one(ro
     assert count >= 3 and [p.name for p in files[:3]] == ["run.mcap", "run_0001.mcap", "run_0002.mcap"]
     assert sorted(files) == files == run_files(tmp_path)
     assert all(p.stat().st_size < 20_000 + 4096 for p in files[:-2])  # split within a chunk (and the summary) of the size
-    sequences = []
+    total = 0
     for index, path in enumerate(files):
         with open(path, "rb") as stream:  # each file complete on its own, with the run's metadata
             reader = make_reader(stream)
             assert reader.get_summary() is not None
             metadata = {m.name: m.metadata for m in reader.iter_metadata()}["gdls_ik"]
-            sequences += [m.sequence for _, _, m in reader.iter_messages()]
+            sequences = [m.sequence for _, _, m in reader.iter_messages()]
         assert (metadata["run"], metadata["split_index"], metadata["robot"]) == ("run", str(index), "irb2000")
-    assert sequences == list(range(1, 3011))  # numbered on across files: nothing lost at a split
+        assert sequences == list(range(1, len(sequences) + 1))  # each file numbers its messages from 1, no hole
+        total += len(sequences)
+    assert total == 3010  # nothing lost at a split (the values below: nothing repeated, in order)
     for name in (files[0], files[2], tmp_path):  # any file of the run, or its folder: the whole run
         recording = read_recording(name)
         assert recording.files == files and recording.complete

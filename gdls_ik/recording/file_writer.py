@@ -1,22 +1,29 @@
-"""One MCAP file of a recording, written through the ``mcap`` library's :class:`mcap.writer.Writer`.
+"""One MCAP file of a recording, written by the ``mcap`` project's Rust writer through the Foxglove SDK.
 
 The file is what rosbag2 and Foxglove read (docs/recording.md): header profile ``ros2``, a schema per message
 type, a channel per topic, zstd (or lz4, or no) chunks of ``chunk_size`` uncompressed bytes (64 KiB: a SIGKILL
 loses at most the chunk in progress and what came since the last :meth:`RecordingFile.flush`), every chunk
-with its CRC-32, and — since the library is asked for them (``enable_data_crcs``) — the data-section CRC in
-DataEnd and the summary CRC in the Footer, so a reader can tell a record altered after writing.
+with its CRC-32, the data-section CRC in DataEnd and the summary CRC in the Footer, so a reader can tell a
+record altered after writing.
 
-The mcap Writer places the schemas and channels inside the first chunk (and, once the file is finished, in the
-summary): a file shows nothing until its first chunk is on disk, so the first messages are flushed at once.
+**Why the SDK's writer, not the ``mcap`` Python package's.** ``foxglove.open_mcap`` (the ``foxglove-sdk``
+wheel, MIT) is the ``mcap`` project's Rust writer (``mcap-rust``, named in every file's header) bound for Python:
+a message costs one call (~1.5 µs) where ``mcap.writer.Writer.add_message`` runs ~5 µs of Python in a tight
+loop and 11–13 µs at a node's 1 kHz pace (``bench/recording_write.py``). What it fixes itself: a schema and a
+channel record go into the file with the channel's first message (a topic never published has none), channel
+ids follow that order, each file's sequence numbers start at 1, and ``publish_time`` is the ``log_time``
+(a stamped message keeps its stamp in its bytes). The review's scan matches channels across a run's files
+by topic (:mod:`gdls_ik.recording.scan`).
 
 **Owned while open.** The file is created exclusively (``open(…, "xb")``: a recording never overwrites a file)
 and held under an advisory lock (``fcntl.flock``, exclusive) until it is closed, so another process's folder
-cap (:mod:`gdls_ik.recording.run`) can see that it is in use: :func:`is_locked`.
+cap (:mod:`gdls_ik.recording.run`) can see that it is in use: :func:`is_locked`. The SDK writes through this
+module's file object (:class:`_Stream`), which keeps the first failure of the stream.
 
 Never raises into its caller after it is opened: the first failure of the stream (disk full, folder removed)
-closes the file — readable up to its last complete chunk, like a killed run — and is kept in ``error``.
-``publish_time`` is the header stamp only when it is a valid time (> 0, fits MCAP's uint64): a sender's
-stamp is data, not something that may break the file.
+closes the file — readable up to its last complete chunk, like a killed run — and is kept in ``error``. The
+SDK does not raise from a message's call when the stream fails under it (it logs a warning on the
+``foxglove`` logger); :meth:`RecordingFile.write` looks at the stream after each call instead.
 """
 
 from __future__ import annotations
@@ -27,18 +34,19 @@ import fcntl
 import os
 import time
 from collections.abc import Callable
-from importlib import metadata
 from pathlib import Path
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
 
-from mcap.writer import CompressionType, Writer
+import foxglove
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from gdls_ik.exceptions import InvalidParameterError
-from gdls_ik.messages.cdr import header_stamp_ns
 from gdls_ik.recording.format import COMPRESSIONS, MESSAGE_ENCODING, METADATA_NAME, PROFILE, SCHEMA_ENCODING
 
-_UINT64_END = 1 << 64
-_KINDS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+if TYPE_CHECKING:
+    from foxglove._foxglove_py import BaseChannel
+
+_KINDS = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
 #: Bytes a message adds besides its data: the Message record's head (9 + 22) and its MessageIndex entry (16).
 MESSAGE_OVERHEAD = 9 + 22 + 16
 #: Bytes a chunk adds besides its records: its head (~61), its ChunkIndex in the summary (~70) and, per channel,
@@ -52,13 +60,6 @@ _SUMMARY_BASE = 1024
 def create_exclusive(path: Path) -> BinaryIO:
     """Open a new file for writing; FileExistsError if ``path`` exists (never truncates anything)."""
     return open(path, "xb")
-
-
-def library_version() -> str:
-    try:
-        return metadata.version("gdls_ik")
-    except metadata.PackageNotFoundError:
-        return "unknown"
 
 
 def is_locked(path: Path) -> bool:
@@ -77,6 +78,38 @@ def is_locked(path: Path) -> bool:
     finally:
         os.close(fd)  # releases the probe's lock with the descriptor
     return False
+
+
+class _Stream:
+    """The file as the SDK's writer uses it (``write``, ``seek``, ``flush``), keeping the first exception: the
+    SDK only logs a failed write of a message's call."""
+
+    __slots__ = ("error", "file")
+
+    def __init__(self, file: BinaryIO) -> None:
+        self.file = file
+        self.error: Exception | None = None
+
+    def write(self, data: bytes | bytearray) -> int:
+        try:
+            return self.file.write(data)
+        except Exception as error:
+            self.error = self.error or error
+            raise
+
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        try:
+            return self.file.seek(offset, whence)
+        except Exception as error:
+            self.error = self.error or error
+            raise
+
+    def flush(self) -> None:
+        try:
+            self.file.flush()
+        except Exception as error:
+            self.error = self.error or error
+            raise
 
 
 class RecordingFile:
@@ -104,28 +137,29 @@ class RecordingFile:
         except (OSError, ValueError):  # a filesystem without flock (some NFS): ownership by the metadata alone
             self.locked = False
         self.chunk_size = chunk_size
-        self._writer = Writer(
-            self._file,
-            chunk_size=chunk_size,
-            compression=_KINDS[compression],
-            enable_crcs=True,
-            enable_data_crcs=True,
-        )
         self.opened_at = time.monotonic()
         self.error: str | None = None
         self.closed = False
-        self._schemas: dict[str, int] = {}
-        self._stamped: dict[int, bool] = {}
-        self.counts: dict[int, int] = {}
-        self._unflushed = 0  # record bytes handed to the writer since the last flush: at most a chunk is pending
-        self._largest = 0
-        self._records = 0  # record bytes handed to the writer in all: chunks ≤ this / chunk_size + flushes + 1
-        self._flushes = 0
-        self._definitions = 0  # bytes of the schema and channel records, which the summary repeats
+        self._stream = _Stream(self._file)
+        # A context of its own: the file's channels reach this file only (a process may run several nodes).
+        self._context = foxglove.Context()
+        options = MCAPWriteOptions(
+            profile=PROFILE,
+            compression=_KINDS[compression],
+            chunk_size=chunk_size,
+            compression_threads=0,  # zstd on the calling thread: worker threads would add CPU, not save it
+        )
+        self._writer = foxglove.open_mcap(self._stream, context=self._context, writer_options=options)
+        self._schemas: dict[str, foxglove.Schema] = {}
+        self._channels: list[BaseChannel] = []
+        self.counts: dict[int, int] = {}  # messages written per channel (over the run's files: see add_channel)
         self.message_bytes = 0  # bytes of the message records written
-        self._messages_pending = 0  # messages since the last flush
+        self._definitions = 0  # bytes of the schema and channel records, which the summary repeats
+        self._flushed_at = 0  # message_bytes + _definitions at the last flush: at most a chunk is pending
+        self._flushed_messages = 0  # message_bytes at the last flush
+        self._largest = 0
+        self._flushes = 0
         self._flushed_once = False
-        self._guard(self._writer.start, PROFILE, f"gdls_ik {library_version()}")
 
     # -- what the file holds -------------------------------------------------------------------------------
     def size(self) -> int:
@@ -135,62 +169,55 @@ class RecordingFile:
             written = self._file.tell()
         except (OSError, ValueError):
             written = 0
-        pending = min(self._unflushed, self.chunk_size + self._largest + MESSAGE_OVERHEAD)
-        chunks = self._records // self.chunk_size + self._flushes + 1
+        records = self.message_bytes + self._definitions
+        pending = min(records - self._flushed_at, self.chunk_size + self._largest + MESSAGE_OVERHEAD)
+        chunks = records // self.chunk_size + self._flushes + 1
         per_chunk = _PER_CHUNK + _PER_CHUNK_CHANNEL * len(self.counts)
         return written + pending + self._definitions + _SUMMARY_BASE + chunks * per_chunk
 
-    def add_channel(self, topic: str, message_type: str, definition: str, *, stamped: bool = False, count: int = 0) -> int:
-        """A channel for ``topic`` carrying ``pkg/msg/Type`` whose full ``ros2msg`` text is ``definition``;
-        ``stamped``: its messages start with a ``std_msgs/Header``. Returns its id for :meth:`write`.
-        ``count``: messages of the channel written before (earlier files of the run): sequence numbers go on."""
+    def add_channel(self, topic: str, message_type: str, definition: str, *, count: int = 0) -> int:
+        """A channel for ``topic`` carrying ``pkg/msg/Type`` whose full ``ros2msg`` text is ``definition``.
+        Returns its id for :meth:`write`. ``count``: messages of the channel written before (earlier files of
+        the run), where :attr:`counts` goes on."""
+        channel = len(self._channels)
         try:
             schema = self._schemas.get(message_type)
             if schema is None:
-                schema = self._writer.register_schema(message_type, SCHEMA_ENCODING, definition.encode())
+                schema = foxglove.Schema(name=message_type, encoding=SCHEMA_ENCODING, data=definition.encode())
                 self._schemas[message_type] = schema
-                self._added(9 + 2 + 4 * 3 + len(message_type) + len(SCHEMA_ENCODING) + len(definition.encode()))
-            channel = self._writer.register_channel(topic, MESSAGE_ENCODING, schema)
-            self._added(9 + 2 + 2 + 4 * 3 + len(topic.encode()) + len(MESSAGE_ENCODING))
+                self._definitions += 9 + 2 + 4 * 3 + len(message_type) + len(SCHEMA_ENCODING) + len(schema.data)
+            # The Context's own constructor of a channel (what foxglove.Channel calls with a context): its log is
+            # the Rust call itself; foxglove.Channel adds a Python frame a message (~1 µs) and keeps every channel
+            # in a module-level registry for the life of the process, and with it each file's context.
+            opened = self._context._create_channel(topic, message_encoding=MESSAGE_ENCODING, schema=schema)
+            self._definitions += 9 + 2 + 2 + 4 * 3 + len(topic.encode()) + len(MESSAGE_ENCODING)
         except Exception as error:  # noqa: BLE001 - see write
             self._fail(error)
-            channel = -1 - len(self.counts)  # a placeholder: nothing more is written to a failed file
-        self._stamped[channel] = stamped
+            return -1 - channel  # a placeholder: nothing more is written to a failed file
+        self._channels.append(opened)
         self.counts[channel] = count
         return channel
 
-    def _added(self, record: int) -> None:
-        """A schema or channel record of ``record`` bytes: in the chunk in progress now, in the summary later."""
-        self._unflushed += record
-        self._records += record
-        self._definitions += record
-
     def add_metadata(self, values: dict[str, str], name: str = METADATA_NAME) -> None:
-        self._guard(self._writer.add_metadata, name, values)
+        self._guard(self._writer.write_metadata, name, values)
 
     def write(self, channel: int, data: bytes, log_time: int | None = None) -> None:
-        """A serialized message received (or sent) at ``log_time`` ns; publish_time = header stamp if valid."""
+        """A serialized message received (or sent) at ``log_time`` ns (None: now)."""
         if self.closed:
             return
-        if log_time is None:
-            log_time = time.time_ns()
-        publish_time = header_stamp_ns(data) if self._stamped[channel] else 0
-        if not 0 < publish_time < _UINT64_END:  # no stamp, or one MCAP cannot store (e.g. stamp.sec = -1)
-            publish_time = log_time
-        count = self.counts[channel] = self.counts[channel] + 1
-        size = len(data)
-        self._unflushed += size + MESSAGE_OVERHEAD
-        self._records += size + MESSAGE_OVERHEAD
-        self.message_bytes += size + MESSAGE_OVERHEAD
-        self._messages_pending += 1
+        self.counts[channel] += 1
+        size = len(data) + MESSAGE_OVERHEAD
+        self.message_bytes += size
         if size > self._largest:
             self._largest = size
         try:
-            self._writer.add_message(channel, log_time, data, publish_time, count & 0xFFFF_FFFF)  # MCAP's u32
+            self._channels[channel].log(data, time.time_ns() if log_time is None else log_time)
         except Exception as error:  # noqa: BLE001 - a half-written record: nothing more may go into the file
             self._fail(error)
             return
-        if not self._flushed_once:  # the schemas and channels reach the disk with the first chunk
+        if self._stream.error is not None:  # the SDK logged it and went on
+            self._fail(self._stream.error)
+        elif not self._flushed_once:  # the schemas and channels reach the disk with the first chunk
             self.flush()
 
     def write_all(self, pending: collections.deque[tuple[str, bytes, int | None]], channels: dict[str, int]) -> None:
@@ -204,25 +231,25 @@ class RecordingFile:
 
     def flush(self) -> None:
         """Close the current chunk and hand everything to the OS (not fsync: a SIGKILL keeps the page cache)."""
-        if not self.closed:
-            if not self._messages_pending:  # mcap keeps a chunk without messages (the schemas, channels) open
-                self._guard(self._writer.flush)
-                return
+        if self.closed:
+            return
+        self._guard(self._writer.flush)
+        if self.message_bytes > self._flushed_messages:  # a chunk closed (the SDK writes none without messages)
             self._flushed_once = True
-            self._guard(self._writer.flush)
             self._flushes += 1
-            self._unflushed = 0
-            self._messages_pending = 0
+            self._flushed_messages = self.message_bytes
+            self._flushed_at = self.message_bytes + self._definitions
 
     def close(self) -> None:
         """Summary, index and footer; the file is then complete and unlocked. After a failure only the file
         is closed."""
         if self.closed:
             return
-        self._guard(self._writer.finish)
+        self._guard(self._writer.close)
         if self._file.closed:  # finish failed: _fail closed the file
             return
         self.closed = True
+        self._forget_channels()
         try:
             self._file.close()  # the lock goes with the descriptor
         except OSError as error:
@@ -232,11 +259,24 @@ class RecordingFile:
         try:
             function(*args)
         except Exception as error:  # noqa: BLE001 - see write
-            self._fail(error)
+            self._fail(self._stream.error or error)  # the stream's own error says more than the SDK's wrapper
+            return
+        if self._stream.error is not None:
+            self._fail(self._stream.error)
 
     def _fail(self, error: Exception) -> None:
         """Stop for good: keep the first reason, close the file so no handle leaks (pending bytes are lost)."""
         self.error = self.error or f"recording to {self.path} failed: {error!r}"
+        if self.closed:
+            return
         self.closed = True
+        self._forget_channels()
+        with contextlib.suppress(Exception):  # the SDK's writer is done: its close would write to a dead stream
+            self._writer.close()
         with contextlib.suppress(OSError):  # the handle is closed even when the final flush raises (disk full)
             self._file.close()
+
+    def _forget_channels(self) -> None:
+        for channel in self._channels:
+            with contextlib.suppress(Exception):
+                channel.close()

@@ -34,6 +34,7 @@ node's adapter (:mod:`gdls_ik.ros.recorder`) hands it bytes.
 
 from __future__ import annotations
 
+import collections.abc
 import glob
 import json
 import os
@@ -67,7 +68,7 @@ def _no_log(level: str, text: str) -> None:
 @dataclass(frozen=True)
 class TopicSpec:
     """A recorded topic: its resolved name, ``pkg/msg/Type``, the full ``ros2msg`` definition, and whether its
-    messages start with a ``std_msgs/Header`` (their stamp is the publish time)."""
+    messages start with a ``std_msgs/Header`` (a refused message's summary says its stamp)."""
 
     topic: str
     message_type: str
@@ -77,18 +78,13 @@ class TopicSpec:
 
 @dataclass(frozen=True)
 class Health:
-    """The recording's state for monitors: ``ok``, or ``failed`` with the reason (nothing is recorded any
-    more); ``dropped`` counts messages lost on the way to the file (a full queue), which a monitor shows as a
-    warning."""
+    """The recording's state for monitors: ``ok``, or ``failed`` with the reason (nothing is recorded any more)."""
 
     ok: bool
     reason: str = ""
-    dropped: int = 0
 
     def __str__(self) -> str:
-        if not self.ok:
-            return f"failed: {self.reason}"
-        return f"ok, {self.dropped} message(s) dropped" if self.dropped else "ok"
+        return f"failed: {self.reason}" if not self.ok else "ok"
 
 
 def _run_in_use(folder: Path, run: str) -> bool:
@@ -223,12 +219,12 @@ class RunWriter:
 
     # -- writing -------------------------------------------------------------------------------------------
     def _begin(self, writer: RecordingFile, index: int) -> None:
-        """The metadata (first: a reader finds it right after the header), the channels (the same ids in every
-        file, sequence numbers going on), a first flush."""
+        """The metadata (first: a reader finds it right after the header), the channels (the same handles in
+        every file, :attr:`counts` going on; the file writes a channel with its first message), a first flush."""
         previous = self.writer.counts if self.writer is not None and self.writer is not writer else {}
         writer.add_metadata({**self._metadata, "split_index": str(index)})
         for key, spec in self._topics.items():
-            channel = writer.add_channel(spec.topic, spec.message_type, spec.definition, stamped=spec.stamped)
+            channel = writer.add_channel(spec.topic, spec.message_type, spec.definition)
             writer.counts[channel] = previous.get(channel, 0)
             self.channels[key] = channel
         writer.flush()
@@ -257,6 +253,26 @@ class RunWriter:
         if writer.error is not None:
             self.fail(writer.error)
 
+    def record_all(self, pending: collections.abc.MutableSequence[tuple[str, bytes, int | None]]) -> None:
+        """:meth:`record` each (key, data, log_time) of ``pending``, in order, and empty it: what a cycle received
+        and sent. The common message (recorded whole, within the budget, on a known channel) takes a short path;
+        any other goes through :meth:`record`. Never raises."""
+        writer = self.writer
+        channels = self.channels
+        limit = self.max_message_size
+        for key, data, log_time in pending:
+            budget = self._budget - len(data) - MESSAGE_OVERHEAD
+            if writer is None or budget < 0 or len(data) > limit or log_time is None or key not in channels:
+                self.record(key, data, log_time)  # new topics, a summary, the cap, a split, a failure
+                writer = self.writer
+                continue
+            self._budget = budget
+            writer.write(channels[key], data, log_time)
+            if writer.error is not None:
+                self.fail(writer.error)
+                writer = None
+        pending.clear()
+
     def add_topic(self, key: str, spec: TopicSpec) -> None:
         """Record ``key`` from now on (a no-op if it is recorded). Safe from another thread than the writer's:
         the topics are replaced, never changed in place, and the writing thread registers the new channel."""
@@ -267,11 +283,11 @@ class RunWriter:
                 self._topics = {**self._topics, key: spec}
 
     def _register(self, writer: RecordingFile) -> None:
-        """Channels for the topics added since the file began, in the order they were added (the same ids as
+        """Channels for the topics added since the file began, in the order they were added (the same handles as
         :meth:`_begin` gives them in the run's later files)."""
         for key, spec in self._topics.items():
             if key not in self.channels:
-                self.channels[key] = writer.add_channel(spec.topic, spec.message_type, spec.definition, stamped=spec.stamped)
+                self.channels[key] = writer.add_channel(spec.topic, spec.message_type, spec.definition)
                 self._budget -= 1024  # its records
 
     def _refused(self, key: str, data: bytes, log_time: int) -> bytes:

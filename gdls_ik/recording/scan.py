@@ -15,8 +15,15 @@ decompressed size (bounded: at most :data:`~gdls_ik.recording.integrity.MAX_CHUN
 — and a chunk that fails is reported as a :class:`Damage` with its time span and skipped, never turned into
 numbers; reading goes on at the next record that checks out (found by scanning forward when the damage hit a
 record's length). A torn tail (a killed writer: no footer) is read up to the tear. A message repeating an
-earlier sequence number of its channel (a duplicated chunk) is dropped, and so is a file that duplicates
-another of the run (:func:`gdls_ik.recording.runs.distinct_files`), each with a note.
+earlier sequence number of its channel in its file (a duplicated chunk) is dropped, and so is a file that
+duplicates another of the run (:func:`gdls_ik.recording.runs.distinct_files`), each with a note.
+
+**Channels across files.** A file's schema and channel ids are its own: the recorder's writer numbers channels
+in the order of their first message in each file (:mod:`gdls_ik.recording.file_writer`), and starts each file's
+sequence numbers at 1. The scan gives the run one id per channel — the first file's, or the next free one —
+matched by topic, message encoding and schema; :attr:`Scanner.channels` and :attr:`Block.channel` hold these.
+A message whose channel record its file lost (a damaged first chunk, no usable summary) is on an id no channel
+has (above 0xFFFF): never guessed from another file.
 
 It is one module of ~500 lines because it is one pass: the record walk, the chunk checks, the forward resync
 after damage and the per-channel sequence check all move one file position and one set of seen sequences.
@@ -63,6 +70,8 @@ MAX_DEFINITION = 16 << 20
 _MAX_CHUNK_RECORD = MAX_CHUNK + (1 << 20)
 #: Sequence numbers are MCAP's u32: one more than half the range below the last one is a wrap, not a repeat.
 _HALF_RANGE = 1 << 31
+#: Where a message whose file has no channel record for its id goes: ``_UNKNOWN_CHANNEL + id`` (no channel's id).
+_UNKNOWN_CHANNEL = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -147,8 +156,13 @@ class Scanner:
         self._last_end_ns = 0  # log time of the last good message: where a damaged span starts
         self._pending: list[tuple[Path, int, str, bool]] = []  # damage whose end is the next good message
         self._trust_metadata = True
-        self._last_sequence: dict[int, int] = {}  # channel → the highest sequence number read on it
+        self._last_sequence: dict[int, int] = {}  # channel → the highest sequence number read on it in this file
         self.repeated = 0
+        # The current file's ids → the run's (see the module docstring), and the run's by what they are.
+        self._file_schemas: dict[int, int] = {}
+        self._file_channels: dict[int, int] = {}
+        self._schema_ids: dict[tuple[str, str, bytes], int] = {}
+        self._channel_ids: dict[tuple[str, str, int], int] = {}
 
     @property
     def complete(self) -> bool:
@@ -164,6 +178,7 @@ class Scanner:
                     self.problems.append(f"{path.name} is not an MCAP file: skipped")
                     continue
                 size = os.fstat(stream.fileno()).st_size
+                self._file_schemas, self._file_channels, self._last_sequence = {}, {}, {}
                 use_summary = self._check(stream, size, path)
                 if use_summary:
                     self._summary(stream, size, path)
@@ -272,10 +287,29 @@ class Scanner:
             self.header = self.header or header
         elif opcode == OP_SCHEMA:
             schema = _read_with(Schema, body)
-            self.schemas.setdefault(schema.id, schema)
+            if schema.id not in self._file_schemas:  # a file repeats its schemas in the summary
+                what = (schema.name, schema.encoding, bytes(schema.data))
+                run_id = self._schema_ids.get(what)
+                if run_id is None:
+                    run_id = self._schema_ids[what] = _free_id(schema.id, self.schemas)
+                    self.schemas[run_id] = Schema(id=run_id, name=schema.name, encoding=schema.encoding, data=schema.data)
+                self._file_schemas[schema.id] = run_id
         elif opcode == OP_CHANNEL:
             channel = _read_with(Channel, body)
-            self.channels.setdefault(channel.id, channel)
+            if channel.id not in self._file_channels:
+                schema_id = self._file_schemas.get(channel.schema_id, 0) if channel.schema_id else 0
+                key = (channel.topic, channel.message_encoding, schema_id)
+                run_id = self._channel_ids.get(key)
+                if run_id is None:
+                    run_id = self._channel_ids[key] = _free_id(channel.id, self.channels)
+                    self.channels[run_id] = Channel(
+                        id=run_id,
+                        topic=channel.topic,
+                        message_encoding=channel.message_encoding,
+                        metadata=channel.metadata,
+                        schema_id=schema_id,
+                    )
+                self._file_channels[channel.id] = run_id
         elif opcode == OP_METADATA:
             record = _read_with(Metadata, body)
             trusted = self._trust_metadata
@@ -409,7 +443,7 @@ class Scanner:
 
         block = Block(data, at, at, at, at + 9 + 22, ends)
         u64 = block.at_any_offset("<u8")
-        block.channel = block.at_any_offset("<u2")[at + 9].astype(np.int64)
+        block.channel = self._run_channels(block.at_any_offset("<u2")[at + 9])
         block.log_time = u64[at + 9 + 6].astype(np.int64)  # uint64 in the file; any real time fits int64
         block.publish_time = u64[at + 9 + 14].astype(np.int64)
         block = self._without_repeats(block, block.at_any_offset("<u4")[at + 9 + 2].astype(np.int64))
@@ -419,6 +453,13 @@ class Scanner:
         self._close_pending(int(log_times.min()))
         self._last_end_ns = max(self._last_end_ns, int(log_times.max()))
         return block
+
+    def _run_channels(self, ids: NDArray[np.uint16]) -> NDArray[np.int64]:
+        """The run's channel ids of a file's (``_UNKNOWN_CHANNEL + id`` for one the file has no record of)."""
+        found, inverse = np.unique(ids, return_inverse=True)
+        mapping = self._file_channels
+        table = np.array([mapping.get(int(i), _UNKNOWN_CHANNEL + int(i)) for i in found], dtype=np.int64)
+        return table[inverse.reshape(-1)]
 
     def _without_repeats(self, block: Block, sequence: NDArray[np.int64]) -> Block:
         """``block`` without the messages whose sequence number (> 0: numbered) is at most the highest one
@@ -492,6 +533,11 @@ class Scanner:
 
 
 _VERIFIED: dict[tuple[int, int, int, int], Integrity] = {}
+
+
+def _free_id(wanted: int, taken: dict[int, Any]) -> int:
+    """``wanted`` if no record of the run has it, else the next id after the largest taken."""
+    return wanted if wanted not in taken else max(taken) + 1
 
 
 def _verified(stream: BinaryIO, size: int) -> Integrity:

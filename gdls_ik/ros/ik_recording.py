@@ -94,7 +94,7 @@ class IkRecording:
         self.recorder: RunRecorder | None = None
         self.path: Path | None = None  # the run's first file (it stays known after close)
         self.off_note = "off"  # what diagnostics say when not recording
-        self.dropped = 0  # backlog drops, and the recorders' (the total goes on over a cleanup and configure)
+        self.dropped = 0  # backlog drops (the total goes on over a cleanup and configure)
         self.backlog: collections.deque[tuple[str, bytes, int | None]] = collections.deque(maxlen=RECORD_BACKLOG)
 
     def prepare(self) -> None:
@@ -114,8 +114,8 @@ class IkRecording:
 
     @property
     def dropped_total(self) -> int:
-        """Messages dropped on the way to the file: the backlog's, and the writer thread's full queue (a slow disk)."""
-        return self.dropped + (self.recorder.health.dropped if self.recorder is not None else 0)
+        """Messages dropped on the way to the file: the backlog's (more than :data:`RECORD_BACKLOG` between cycles)."""
+        return self.dropped
 
     def start(self, robot: Robot, robot_yaml: str, topics: dict[str, tuple[str, type]], depth: int) -> None:
         """Record ``topics`` (key → (resolved topic, message class): what the node publishes or subscribes) and
@@ -184,7 +184,6 @@ class IkRecording:
         if recorder is not None:
             recorder.close()
             self.off_note = recorder.note
-            self.dropped += recorder.health.dropped
 
     def reset(self) -> None:
         """Back to no recording (a managed node's cleanup): the next configure starts a new run."""

@@ -2,22 +2,28 @@
 
 :class:`RunRecorder` is what a node holds. It names the topics (resolved names, message definitions as
 rosbag2 writes them), subscribes raw to what it records beyond the node's own messages (``ee_pose``,
-``/parameter_events``), logs through the node, and hands every message's bytes to a
-:class:`~gdls_ik.recording.background.BackgroundWriter` — the run's files, splitting, cap, ownership and
-health are :class:`~gdls_ik.recording.run.RunWriter`'s, written on a thread of their own so the node's cycle
-only queues bytes. Data arrive already serialized (raw subscriptions, or the bytes the node publishes):
-recording costs no (de)serialization.
+``/parameter_events``), logs through the node, and hands every message's bytes to the run's
+:class:`~gdls_ik.recording.run.RunWriter` (files, splitting, cap, ownership, health) on the calling thread: the
+cycle records its inputs and outputs after it has published (~2 µs a message: the writer is mcap-rust), and a
+timer flushes every ``flush_period``. Data arrive already serialized (raw subscriptions, or the bytes the node
+publishes): recording costs no (de)serialization.
+
+**Why on the cycle's thread, not a thread of its own.** Python threads share one interpreter lock, so a writer
+thread moves no work off the process; handing each cycle's messages over and waking the thread cost more than
+writing them (``bench/recording_write.py``, paced at 1 kHz, one run). What a thread kept out of the cycle —
+a chunk's compression (~0.2–0.6 ms per 64 KiB of messages, every ~100 cycles), a split's summary — is behind the
+cycle's publish either way: the next cycle starts that much later.
 """
 
 from __future__ import annotations
 
 import collections
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
 from rclpy.node import Node
 
-from gdls_ik.recording.background import BackgroundWriter
 from gdls_ik.recording.format import REFUSED_TOPIC
 from gdls_ik.recording.run import Health, RunWriter, TopicSpec
 from gdls_ik.ros.msg_definitions import message_definition, starts_with_header, type_name
@@ -29,15 +35,16 @@ def topic_spec(topic: str, message_type: str) -> TopicSpec:
 
 
 class RunRecorder:
-    """A node's recording: :meth:`record` and :meth:`record_all` take serialized bytes (never raise, never
-    block on the disk); :attr:`health` is ``ok`` or ``failed: reason`` (with the messages dropped), for the
-    node's diagnostics; :attr:`note` the same in a word: the file being written, or ``failed: …``."""
+    """A node's recording: :meth:`record` and :meth:`record_all` write serialized bytes on the calling thread
+    (never raise: a failure stops the recording); :attr:`health` is ``ok`` or ``failed: reason``, for the node's
+    diagnostics; :attr:`note` the same in a word: the file being written, or ``failed: …``."""
 
     def __init__(self, node: Node, run: RunWriter, flush_period: float) -> None:
         self.node = node
         self.run = run
         self.path = run.path
-        self.writer = BackgroundWriter(run, flush_period=flush_period)
+        self._lock = threading.Lock()  # one writer at a time, should a multi-threaded executor spin the node
+        self._timer = node.create_timer(flush_period, self.flush)
 
     @classmethod
     def start(
@@ -99,11 +106,11 @@ class RunRecorder:
 
     @property
     def health(self) -> Health:
-        return self.writer.health
+        return self.run.health
 
     @property
     def note(self) -> str:
-        health = self.writer.health
+        health = self.run.health
         return str(health) if not health.ok else str(self.run.files[-1] if self.run.files else self.path)
 
     @property
@@ -116,12 +123,12 @@ class RunRecorder:
 
     @property
     def channels(self) -> dict[str, int]:
-        """Topic key → its channel id (the same in every file of the run)."""
+        """Topic key → its channel in the run (the key of :attr:`counts`; a file numbers its own channels)."""
         return self.run.channels
 
     @property
     def counts(self) -> dict[int, int]:
-        """Messages written to the file per channel (the queue's not yet included)."""
+        """Messages written per channel, over every file of the run."""
         return self.run.counts
 
     @property
@@ -133,26 +140,31 @@ class RunRecorder:
         self.run.add_topic(key, topic_spec(topic, type_name(message_type)))
 
     def _writes(self, key: str) -> Callable[[bytes], None]:
-        put = self.writer.put
-
         def record(data: bytes) -> None:
-            put(key, data)
+            self.record(key, data)
 
         return record
 
     def record(self, key: str, data: bytes, log_time: int | None = None) -> None:
-        """Queue one serialized message of topic ``key`` received (or sent) at ``log_time`` ns (default: now)."""
-        self.writer.put(key, data, log_time)
+        """Record one serialized message of topic ``key`` received (or sent) at ``log_time`` ns (default: now)."""
+        with self._lock:
+            self.run.record(key, data, log_time)
 
     def record_all(self, pending: collections.deque[tuple[str, bytes, int | None]]) -> None:
-        """Queue and remove every (topic key, serialized message, log_time ns or None: now) of ``pending``, in
+        """Record and remove every (topic key, serialized message, log_time ns or None: now) of ``pending``, in
         order: what a cycle received and sent, in one call."""
-        self.writer.put_all(pending)
+        with self._lock:
+            self.run.record_all(pending)
 
     def flush(self) -> None:
-        """Write what is queued and flush the file now (the writer thread also does every ``flush_period``)."""
-        self.writer.flush()
+        """Close the chunk in progress and hand it to the OS (the timer does every ``flush_period``); split the
+        file when it is due."""
+        with self._lock:
+            self.run.flush()
 
     def close(self) -> None:
-        """Write what is queued and finish the file (summary and footer); called once, on SIGINT/SIGTERM."""
-        self.writer.close()
+        """Finish the file (summary and footer); called once, on SIGINT/SIGTERM or the node's cleanup."""
+        self._timer.cancel()
+        self.node.destroy_timer(self._timer)
+        with self._lock:
+            self.run.close()
