@@ -396,7 +396,10 @@ class IkNode(ManagedNode):
             if command is not None:
                 self.recording.keep(self._output.topic, command, wall)
             if cycle is not None:  # the q̇ behind the command (position/trajectory commands are positions)
-                self.recording.keep("joint_velocity", self._output.velocities(cycle.qdot), wall)
+                if command is not None and self._output.interface == "velocity":  # the command's very bytes
+                    self.recording.keep("joint_velocity", command, wall)
+                else:
+                    self.recording.keep("joint_velocity", self._output.velocities(cycle.qdot), wall)
             if status is not None:
                 self.recording.keep("status", status, wall)
         if cycle is not None:
