@@ -423,7 +423,6 @@ def _recorder(node, folder: Path, name: str = "run.mcap", **limits):
         {"robot": "irb2000"},
         chunk_size=2048,
         compression="zstd",
-        flush_period=3600.0,  # flushed by hand
         **limits,
     )
     assert not isinstance(started, str), started
@@ -615,3 +614,43 @@ def test_a_recording_says_the_parameters_in_effect_when_it_started(ros, tmp_path
     assert {k: before[k] for k in start} == start  # the first run's, as it started
     again = read_recording(second).ik_parameters()
     assert {k: again[k] for k in changed} == changed, again
+
+
+def test_the_node_flushes_its_recording_every_flush_period_while_it_runs(ros, tmp_path):
+    """A few poses (far less than a chunk) are on disk, readable from the unfinished file, within flush periods,
+    and again after a cleanup and a new configure (the node's one flush timer is started again for the new run)."""
+    from rclpy.lifecycle import TransitionCallbackReturn
+
+    from gdls_ik.ros.ik_node import IkNode as Node
+
+    overrides = {
+        "robot": "irb2000",
+        "rate_hz": 2.0,  # few cycles: their messages never fill the chunk
+        "recording.folder": str(tmp_path),
+        "recording.file": "flushed.mcap",
+        "recording.flush_period": 0.05,
+        "recording.chunk_size": 32 << 20,
+    }
+    node = ros.add(Node(overrides=overrides, **ros.kwargs()))
+    _, _, pose_pub = _input_publishers(ros)
+    robot = load_robot("irb2000")
+
+    def poses_on_disk(path: Path) -> int:
+        with contextlib.suppress(FileNotFoundError, RecordingError):
+            poses = read_recording(path).topics.get(f"{ros.namespace}/ee_pose")
+            return poses.count if poses is not None else 0
+        return 0
+
+    paths = []
+    for run in range(2):
+        path = node.recorder_path
+        assert path is not None and path not in paths
+        paths.append(path)
+        for _ in range(3):
+            pose_pub.publish(pose_message(robot.forward(np.array(Q)), "base_link", 0))
+        assert ros.spin_until(lambda path=path: poses_on_disk(path) >= 3, 30.0), run
+        assert not read_recording(path).complete  # still being written: a flush put them there
+        if run == 0:
+            for transition in (node.trigger_deactivate, node.trigger_cleanup, node.trigger_configure, node.trigger_activate):
+                assert transition() == TransitionCallbackReturn.SUCCESS
+    node.close()

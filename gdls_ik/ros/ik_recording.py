@@ -3,7 +3,8 @@ note its diagnostics show.
 
 Callbacks and cycles only append ``(topic key, bytes, receive time)`` to a bounded backlog (:meth:`keep`); the
 cycle hands the backlog to the :class:`~gdls_ik.ros.recorder.RunRecorder` in one call after its outputs
-(:meth:`record_pending`), so recording stays out of the latency. Beyond :data:`RECORD_BACKLOG` messages the
+(:meth:`record_pending`), written then on the cycle's thread, so recording stays out of the latency; one timer
+of the node's flushes it every ``recording.flush_period``. Beyond :data:`RECORD_BACKLOG` messages the
 oldest are dropped and counted. A recording that cannot start never stops control: the node keeps commanding
 and the note says ``failed: why`` (unless ``recording.required``, checked at configure by
 :func:`check_recordable`).
@@ -20,6 +21,7 @@ import yaml
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
+from rclpy.timer import Timer
 
 from gdls_ik.exceptions import InvalidParameterError
 from gdls_ik.kinematics import Robot
@@ -96,6 +98,7 @@ class IkRecording:
         self.off_note = "off"  # what diagnostics say when not recording
         self.dropped = 0  # backlog drops (the total goes on over a cleanup and configure)
         self.backlog: collections.deque[tuple[str, bytes, int | None]] = collections.deque(maxlen=RECORD_BACKLOG)
+        self._flush_timer: Timer | None = None  # every recording.flush_period while a run records
 
     def prepare(self) -> None:
         """The ``ik_parameters`` metadata dumped from ``values`` if a change made it stale (at configure: out of
@@ -140,7 +143,6 @@ class IkRecording:
             metadata,
             chunk_size=int(values["recording.chunk_size"]),
             compression=str(values["recording.compression"]),
-            flush_period=float(values["recording.flush_period"]),
             max_file_size=int(values["recording.max_file_size"]),
             max_duration=float(values["recording.max_duration"]),
             max_total_size=int(values["recording.max_total_size"]),
@@ -153,6 +155,12 @@ class IkRecording:
             return
         self.recorder = started
         self.path = started.path
+        period = float(values["recording.flush_period"])
+        if self._flush_timer is None:  # one timer for the node's life: a cleanup destroys nothing (see close)
+            self._flush_timer = self._node.create_timer(period, self._flush)
+        else:
+            self._flush_timer.timer_period_ns = round(period * 1e9)
+            self._flush_timer.reset()
 
     def add_topic(self, key: str, topic: str, message_type: type) -> None:
         """Record ``key`` on the resolved ``topic`` from now on, in the running run."""
@@ -178,8 +186,16 @@ class IkRecording:
         if self.recorder is not None:
             self.recorder.record(key, data)  # never raises: a failure stops the recording
 
+    def _flush(self) -> None:
+        if self.recorder is not None:
+            self.recorder.flush()  # never raises: a failure stops the recording
+
     def close(self) -> None:
-        """The run finished (summary and footer); its note and drops stay for diagnostics."""
+        """The run finished (summary and footer); its note and drops stay for diagnostics. The flush timer is
+        cancelled, not destroyed: rclpy's destroy can block while an executor holds the timer, and a stop must
+        finish the file promptly (the node's destroy_node takes it, under the exit watchdog)."""
+        if self._flush_timer is not None:
+            self._flush_timer.cancel()
         recorder, self.recorder = self.recorder, None
         if recorder is not None:
             recorder.close()

@@ -4,8 +4,9 @@
 rosbag2 writes them), subscribes raw to what it records beyond the node's own messages (``ee_pose``,
 ``/parameter_events``), logs through the node, and hands every message's bytes to the run's
 :class:`~gdls_ik.recording.run.RunWriter` (files, splitting, cap, ownership, health) on the calling thread: the
-cycle records its inputs and outputs after it has published (~2 µs a message: the writer is mcap-rust), and a
-timer flushes every ``flush_period``. Data arrive already serialized (raw subscriptions, or the bytes the node
+cycle records its inputs and outputs after it has published (~2 µs a message: the writer is mcap-rust); its
+owner flushes it every ``recording.flush_period`` (ik_node: a timer of the node's, :mod:`gdls_ik.ros.ik_recording`).
+Data arrive already serialized (raw subscriptions, or the bytes the node
 publishes): recording costs no (de)serialization.
 
 **Why on the cycle's thread, not a thread of its own.** Python threads share one interpreter lock, so a writer
@@ -39,12 +40,11 @@ class RunRecorder:
     (never raise: a failure stops the recording); :attr:`health` is ``ok`` or ``failed: reason``, for the node's
     diagnostics; :attr:`note` the same in a word: the file being written, or ``failed: …``."""
 
-    def __init__(self, node: Node, run: RunWriter, flush_period: float) -> None:
+    def __init__(self, node: Node, run: RunWriter) -> None:
         self.node = node
         self.run = run
         self.path = run.path
         self._lock = threading.Lock()  # one writer at a time, should a multi-threaded executor spin the node
-        self._timer = node.create_timer(flush_period, self.flush)
 
     @classmethod
     def start(
@@ -57,7 +57,6 @@ class RunRecorder:
         *,
         chunk_size: int,
         compression: str,
-        flush_period: float,
         max_file_size: int = 0,
         max_duration: float = 0.0,
         max_total_size: int = 0,
@@ -99,7 +98,7 @@ class RunRecorder:
             return f"cannot open {folder / name}: {error!r}"
         if run.error is not None:
             return run.error
-        recorder = cls(node, run, flush_period)
+        recorder = cls(node, run)
         for key, (topic, message_type) in subscribed.items():
             node.create_subscription(message_type, topic, recorder._writes(key), depth, raw=True)
         return recorder
@@ -157,14 +156,11 @@ class RunRecorder:
             self.run.record_all(pending)
 
     def flush(self) -> None:
-        """Close the chunk in progress and hand it to the OS (the timer does every ``flush_period``); split the
-        file when it is due."""
+        """Close the chunk in progress and hand it to the OS; split the file when it is due."""
         with self._lock:
             self.run.flush()
 
     def close(self) -> None:
         """Finish the file (summary and footer); called once, on SIGINT/SIGTERM or the node's cleanup."""
-        self._timer.cancel()
-        self.node.destroy_timer(self._timer)
         with self._lock:
             self.run.close()
