@@ -166,6 +166,40 @@ def test_a_failing_stream_closes_the_file_keeps_the_first_error_and_never_raises
     assert "No space left" in writer.error
 
 
+_FAILING = """
+import io, os, sys
+from pathlib import Path
+from gdls_ik.recording.file_writer import RecordingFile
+
+class Failing(io.FileIO):
+    def write(self, data):
+        if self.tell() + len(data) > 3000:
+            raise OSError(28, "No space left on device")
+        return super().write(data)
+
+writer = RecordingFile(Path(sys.argv[1]), chunk_size=1024, opener=lambda path: Failing(path, "xb"))
+channel = writer.add_channel("/a", "std_msgs/msg/String", "string data\\n")
+n = 0
+while writer.error is None:
+    writer.write(channel, os.urandom(200), 10 + n)
+    n += 1
+writer.close()
+print(writer.error)
+"""
+
+
+def test_a_failing_stream_prints_nothing_of_the_writer_library_s_own(tmp_path):
+    """The SDK logs a failed write on Python's ``foxglove`` logger, which a process without logging set up (a ROS
+    node) printed to stderr as an unformatted line beside the node's own report. Run as its own process: pytest
+    sets up logging."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _FAILING, str(tmp_path / "a.mcap")], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "No space left" in done.stdout, done.stderr
+    assert done.stderr == "", done.stderr
+
+
 def test_a_finished_file_leaves_nothing_of_itself_in_the_writer_library(tmp_path):
     """foxglove.Channel keeps every channel in a module-level registry for the life of the process, and with it
     the file's context: a node splitting its run every few minutes grew by its files' channels. The file makes
@@ -176,3 +210,32 @@ def test_a_finished_file_leaves_nothing_of_itself_in_the_writer_library(tmp_path
     for k in range(5):
         _write(tmp_path / f"run{k}.mcap", _pending_messages(20)).close()
     assert len(foxglove_channel._channels_by_id) == before
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_the_size_bound_counts_a_channels_records_in_the_chunk_of_its_first_message(tmp_path, compression):
+    """The writer puts a channel's record, and its schema's, into the chunk of the channel's first message. Before,
+    the bound counted every channel's as flushed with the file's first message: the finished file came out up to
+    5.6 kB above the bound (lz4), and a run could take its folder over recording.max_total_size."""
+    types = [
+        "std_msgs/msg/Float64MultiArray",
+        "geometry_msgs/msg/Twist",
+        "sensor_msgs/msg/JointState",
+        "geometry_msgs/msg/PoseStamped",
+        "visualization_msgs/msg/MarkerArray",  # a 9 kB definition
+        "diagnostic_msgs/msg/DiagnosticArray",
+        "rcl_interfaces/msg/ParameterEvent",
+    ]
+    for k in (0, 10, 100, 600):
+        rng = random.Random(k)
+        path = tmp_path / f"{compression}_{k}.mcap"
+        writer = RecordingFile(path, compression=compression)
+        writer.add_metadata({"robot": "irb2000"})
+        channels = [writer.add_channel(f"/t{i}", name, message_definition(name)) for i, name in enumerate(types)]
+        for i, channel in enumerate(channels):  # the first flushes at once; the others' records come after
+            writer.write(channel, rng.randbytes(60), 1 + i)
+        for j in range(k):
+            writer.write(channels[0], rng.randbytes(60), 100 + j)
+        bound = writer.size()
+        writer.close()
+        assert writer.error is None and path.stat().st_size <= bound, (k, path.stat().st_size, bound)

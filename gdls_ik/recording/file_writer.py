@@ -23,7 +23,7 @@ module's file object (:class:`_Stream`), which keeps the first failure of the st
 Never raises into its caller after it is opened: the first failure of the stream (disk full, folder removed)
 closes the file — readable up to its last complete chunk, like a killed run — and is kept in ``error``. The
 SDK does not raise from a message's call when the stream fails under it (it logs a warning on the
-``foxglove`` logger); :meth:`RecordingFile.write` looks at the stream after each call instead.
+``foxglove`` logger, silenced here); :meth:`RecordingFile.write` looks at the stream after each call instead.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import fcntl
+import logging
 import os
 import time
 from collections.abc import Callable
@@ -45,6 +46,11 @@ from gdls_ik.recording.format import COMPRESSIONS, MESSAGE_ENCODING, METADATA_NA
 
 if TYPE_CHECKING:
     from foxglove._foxglove_py import BaseChannel
+
+# The SDK logs a write that failed under a message's call on the ``foxglove`` logger (and every later message's:
+# "attempted another write after a write method failed"); RecordingFile reports the failure itself, through the
+# node's logger. A library's NullHandler: Python's last-resort handler no longer prints those lines to stderr.
+logging.getLogger("foxglove").addHandler(logging.NullHandler())
 
 _KINDS = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
 #: Bytes a message adds besides its data: the Message record's head (9 + 22) and its MessageIndex entry (16).
@@ -155,7 +161,12 @@ class RecordingFile:
         self.counts: dict[int, int] = {}  # messages written per channel (over the run's files: see add_channel)
         self.message_bytes = 0  # bytes of the message records written
         self._definitions = 0  # bytes of the schema and channel records, which the summary repeats
-        self._flushed_at = 0  # message_bytes + _definitions at the last flush: at most a chunk is pending
+        # The SDK writes a channel's record, and its schema's the first time, into the chunk of its first message:
+        # until then they are bytes to come (channel → its record bytes; message type → its schema's bytes).
+        self._unwritten: dict[int, tuple[int, str]] = {}
+        self._unwritten_schemas: dict[str, int] = {}
+        self._written_definitions = 0  # of them, those in the data section (written or in the chunk in progress)
+        self._flushed_at = 0  # message_bytes + _written_definitions at the last flush: at most a chunk is pending
         self._flushed_messages = 0  # message_bytes at the last flush
         self._largest = 0
         self._flushes = 0
@@ -169,8 +180,9 @@ class RecordingFile:
             written = self._file.tell()
         except (OSError, ValueError):
             written = 0
-        records = self.message_bytes + self._definitions
-        pending = min(records - self._flushed_at, self.chunk_size + self._largest + MESSAGE_OVERHEAD)
+        records = self.message_bytes + self._written_definitions
+        chunk = self.chunk_size + self._largest + MESSAGE_OVERHEAD + self._definitions  # a chunk's most
+        pending = min(records - self._flushed_at, chunk)
         chunks = records // self.chunk_size + self._flushes + 1
         per_chunk = _PER_CHUNK + _PER_CHUNK_CHANNEL * len(self.counts)
         return written + pending + self._definitions + _SUMMARY_BASE + chunks * per_chunk
@@ -185,12 +197,16 @@ class RecordingFile:
             if schema is None:
                 schema = foxglove.Schema(name=message_type, encoding=SCHEMA_ENCODING, data=definition.encode())
                 self._schemas[message_type] = schema
-                self._definitions += 9 + 2 + 4 * 3 + len(message_type) + len(SCHEMA_ENCODING) + len(schema.data)
+                schema_bytes = 9 + 2 + 4 * 3 + len(message_type) + len(SCHEMA_ENCODING) + len(schema.data)
+                self._definitions += schema_bytes
+                self._unwritten_schemas[message_type] = schema_bytes
             # The Context's own constructor of a channel (what foxglove.Channel calls with a context): its log is
             # the Rust call itself; foxglove.Channel adds a Python frame a message (~1 µs) and keeps every channel
             # in a module-level registry for the life of the process, and with it each file's context.
             opened = self._context._create_channel(topic, message_encoding=MESSAGE_ENCODING, schema=schema)
-            self._definitions += 9 + 2 + 2 + 4 * 3 + len(topic.encode()) + len(MESSAGE_ENCODING)
+            channel_bytes = 9 + 2 + 2 + 4 * 3 + len(topic.encode()) + len(MESSAGE_ENCODING)
+            self._definitions += channel_bytes
+            self._unwritten[channel] = (channel_bytes, message_type)
         except Exception as error:  # noqa: BLE001 - see write
             self._fail(error)
             return -1 - channel  # a placeholder: nothing more is written to a failed file
@@ -206,6 +222,9 @@ class RecordingFile:
         if self.closed:
             return
         self.counts[channel] += 1
+        if channel in self._unwritten:  # its first message: its records go into this chunk with it
+            record, message_type = self._unwritten.pop(channel)
+            self._written_definitions += record + self._unwritten_schemas.pop(message_type, 0)
         size = len(data) + MESSAGE_OVERHEAD
         self.message_bytes += size
         if size > self._largest:
@@ -217,7 +236,7 @@ class RecordingFile:
             return
         if self._stream.error is not None:  # the SDK logged it and went on
             self._fail(self._stream.error)
-        elif not self._flushed_once:  # the schemas and channels reach the disk with the first chunk
+        elif not self._flushed_once:  # a file readable from its first message on
             self.flush()
 
     def write_all(self, pending: collections.deque[tuple[str, bytes, int | None]], channels: dict[str, int]) -> None:
@@ -238,7 +257,7 @@ class RecordingFile:
             self._flushed_once = True
             self._flushes += 1
             self._flushed_messages = self.message_bytes
-            self._flushed_at = self.message_bytes + self._definitions
+            self._flushed_at = self.message_bytes + self._written_definitions
 
     def close(self) -> None:
         """Summary, index and footer; the file is then complete and unlocked. After a failure only the file
