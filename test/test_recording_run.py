@@ -364,3 +364,82 @@ def test_a_run_whose_files_number_their_channels_differently_reads_as_one_channe
     twists = [round(m.linear.x * 1e4) for m in recording.messages("/twist_cmd")]
     states = [round(m.position[0]) for m in recording.messages("/joint_states")]
     assert twists == states == list(range(12))
+
+
+def _legacy_file(path: Path, index: int, first: int, count: int) -> None:
+    """A file of a split run as the Python writer before mcap-rust wrote it: library ``gdls_ik <version>``, the
+    same channel ids in every file (registered in one order, in its first chunk), sequence numbers going on."""
+    from mcap.writer import CompressionType, Writer
+
+    with path.open("wb") as stream:
+        writer = Writer(stream, chunk_size=1024, compression=CompressionType.NONE, enable_crcs=True)
+        writer.start("ros2", "gdls_ik 0.9.0")
+        writer.add_metadata("gdls_ik", {"robot": "irb2000", "node": "/ik_node", "run": "old", "split_index": str(index)})
+        channels = {}
+        for key, spec in TOPICS.items():
+            schema = writer.register_schema(spec.message_type, "ros2msg", spec.definition.encode())
+            channels[key] = writer.register_channel(spec.topic, "cdr", schema)
+        from sensor_msgs.msg import JointState
+
+        for k in range(first, first + count):
+            state = bytes(serialize_message(JointState(name=["a"], position=[float(k)])))
+            writer.add_message(channels["twist_cmd"], 1_000 + k, _twist(k), 1_000 + k, k + 1)
+            writer.add_message(channels["joint_states"], 1_000 + k, state, 1_000 + k, k + 1)
+        writer.finish()
+
+
+def test_an_earlier_writers_run_whose_later_file_lost_its_channel_records_keeps_its_topics(tmp_path):
+    """The Python writer before mcap-rust gave a channel one id in every file of a run; a torn later file whose
+    first chunk (its channel records) is damaged: its other chunks' messages take the ids' topics in the earlier
+    files, as they did before the scan matched channels by topic file by file (then they went to no topic)."""
+    import struct
+
+    _legacy_file(tmp_path / "old.mcap", 0, 0, 50)
+    second = tmp_path / "old_0001.mcap"
+    _legacy_file(second, 1, 50, 50)
+    data = bytearray(second.read_bytes())
+    at = 8
+    while True:  # the first chunk: a byte of its records flipped (its CRC fails), then the file torn
+        opcode, length = struct.unpack_from("<BQ", data, at)
+        if opcode == 0x06:
+            data[at + 9 + length - 5] ^= 0xFF
+            break
+        at += 9 + length
+    second.write_bytes(bytes(data[: len(data) * 2 // 3]))
+    recording = read_recording(tmp_path / "old.mcap")
+    assert len(recording.files) == 2 and recording.damage
+    twists = [round(m.linear.x * 1e4) for m in recording.messages("/twist_cmd")]
+    states = [round(m.position[0]) for m in recording.messages("/joint_states")]
+    assert twists[:50] == states[:50] == list(range(50)) and len(twists) > 60 and len(states) > 60
+    assert twists == sorted(twists) and states == sorted(states) and set(twists) <= set(range(100))
+    assert not any("not attributed" in p for p in recording.problems), recording.problems
+
+
+def test_messages_whose_file_lost_their_channel_record_are_counted_in_a_problem(tmp_path):
+    """A later file of a run torn, and the chunk holding its channels' records damaged: its other messages
+    belong to no topic. Before, they were dropped without a word in the scan's problems (the review said nothing)."""
+    import struct
+
+    run = _start(tmp_path, max_duration=60.0)
+    for k in range(5):
+        run.record("twist_cmd", _twist(k), 1_000 + k)
+    assert run.writer is not None
+    run.writer.opened_at -= 120.0
+    run.flush()  # split: the second file's first chunk holds the twist channel's record
+    for k in range(5, 400):
+        run.record("twist_cmd", _twist(k), 1_000 + k)
+    run.close()
+    second = run.files[1]
+    data = bytearray(second.read_bytes())
+    at = 8
+    while True:
+        opcode, length = struct.unpack_from("<BQ", data, at)
+        if opcode == 0x06:
+            data[at + 9 + length - 5] ^= 0xFF
+            break
+        at += 9 + length
+    second.write_bytes(bytes(data[: len(data) * 2 // 3]))
+    recording = read_recording(run.path)
+    (note,) = [p for p in recording.problems if "not attributed" in p]
+    lost = int(note.split()[0])
+    assert lost > 0 and recording.topics["/twist_cmd"].count >= 5

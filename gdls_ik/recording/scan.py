@@ -22,8 +22,11 @@ duplicates another of the run (:func:`gdls_ik.recording.runs.distinct_files`), e
 in the order of their first message in each file (:mod:`gdls_ik.recording.file_writer`), and starts each file's
 sequence numbers at 1. The scan gives the run one id per channel — the first file's, or the next free one —
 matched by topic, message encoding and schema; :attr:`Scanner.channels` and :attr:`Block.channel` hold these.
-A message whose channel record its file lost (a damaged first chunk, no usable summary) is on an id no channel
-has (above 0xFFFF): never guessed from another file.
+A message whose channel record its file lost (a damaged chunk, no usable summary) is on an id no channel
+has (above 0xFFFF), counted in a problem, never guessed from another file — but in files of the Python writer
+before it (header library ``gdls_ik …``), which gave a channel the same id in every file of a run and numbered
+its messages on across them: there an id the file lost takes the id's topic in the run's earlier such files, and
+the repeat check goes on across them.
 
 It is one module of ~500 lines because it is one pass: the record walk, the chunk checks, the forward resync
 after damage and the per-channel sequence check all move one file position and one set of seen sequences.
@@ -70,6 +73,8 @@ MAX_DEFINITION = 16 << 20
 _MAX_CHUNK_RECORD = MAX_CHUNK + (1 << 20)
 #: Sequence numbers are MCAP's u32: one more than half the range below the last one is a wrap, not a repeat.
 _HALF_RANGE = 1 << 31
+#: The header library of the Python writer before mcap-rust: one channel id a topic in every file of a run.
+LEGACY_LIBRARY = "gdls_ik "
 #: Where a message whose file has no channel record for its id goes: ``_UNKNOWN_CHANNEL + id`` (no channel's id).
 _UNKNOWN_CHANNEL = 1 << 16
 
@@ -163,6 +168,10 @@ class Scanner:
         self._file_channels: dict[int, int] = {}
         self._schema_ids: dict[tuple[str, str, bytes], int] = {}
         self._channel_ids: dict[tuple[str, str, int], int] = {}
+        self._file_legacy = False  # the current file is the earlier writer's (see the module docstring)
+        self._legacy_channels: dict[int, int] = {}  # its files' channel ids → the run's
+        self._legacy_schemas: dict[int, int] = {}
+        self.unattributed = 0  # messages on an id their file has no channel record of
 
     @property
     def complete(self) -> bool:
@@ -178,7 +187,11 @@ class Scanner:
                     self.problems.append(f"{path.name} is not an MCAP file: skipped")
                     continue
                 size = os.fstat(stream.fileno()).st_size
-                self._file_schemas, self._file_channels, self._last_sequence = {}, {}, {}
+                legacy = _header_library(stream).startswith(LEGACY_LIBRARY)
+                self._file_schemas, self._file_channels = {}, {}
+                if not (legacy and self._file_legacy):  # sequence numbers restart with each file of mcap-rust
+                    self._last_sequence = {}
+                self._file_legacy = legacy
                 use_summary = self._check(stream, size, path)
                 if use_summary:
                     self._summary(stream, size, path)
@@ -186,6 +199,11 @@ class Scanner:
                 yield from self._file(stream, size, path)
                 self.bytes_read += size
         self._close_pending(0)
+        if self.unattributed:
+            self.problems.append(
+                f"{self.unattributed} message(s) on a channel whose record their file lost (a damaged chunk, no "
+                "usable summary): not attributed to any topic"
+            )
         if self.repeated:
             self.problems.append(
                 f"{self.repeated} message(s) repeating an earlier sequence number of their channel (a duplicated "
@@ -294,10 +312,15 @@ class Scanner:
                     run_id = self._schema_ids[what] = _free_id(schema.id, self.schemas)
                     self.schemas[run_id] = Schema(id=run_id, name=schema.name, encoding=schema.encoding, data=schema.data)
                 self._file_schemas[schema.id] = run_id
+                if self._file_legacy:
+                    self._legacy_schemas[schema.id] = run_id
         elif opcode == OP_CHANNEL:
             channel = _read_with(Channel, body)
             if channel.id not in self._file_channels:
-                schema_id = self._file_schemas.get(channel.schema_id, 0) if channel.schema_id else 0
+                schemas = self._file_schemas
+                if self._file_legacy and channel.schema_id not in schemas:
+                    schemas = self._legacy_schemas
+                schema_id = schemas.get(channel.schema_id, 0) if channel.schema_id else 0
                 key = (channel.topic, channel.message_encoding, schema_id)
                 run_id = self._channel_ids.get(key)
                 if run_id is None:
@@ -310,6 +333,8 @@ class Scanner:
                         schema_id=schema_id,
                     )
                 self._file_channels[channel.id] = run_id
+                if self._file_legacy:
+                    self._legacy_channels[channel.id] = run_id
         elif opcode == OP_METADATA:
             record = _read_with(Metadata, body)
             trusted = self._trust_metadata
@@ -458,8 +483,12 @@ class Scanner:
         """The run's channel ids of a file's (``_UNKNOWN_CHANNEL + id`` for one the file has no record of)."""
         found, inverse = np.unique(ids, return_inverse=True)
         mapping = self._file_channels
+        if self._file_legacy:
+            mapping = {**self._legacy_channels, **mapping}
         table = np.array([mapping.get(int(i), _UNKNOWN_CHANNEL + int(i)) for i in found], dtype=np.int64)
-        return table[inverse.reshape(-1)]
+        channels = table[inverse.reshape(-1)]
+        self.unattributed += int(np.count_nonzero(channels >= _UNKNOWN_CHANNEL))
+        return channels
 
     def _without_repeats(self, block: Block, sequence: NDArray[np.int64]) -> Block:
         """``block`` without the messages whose sequence number (> 0: numbered) is at most the highest one
@@ -533,6 +562,23 @@ class Scanner:
 
 
 _VERIFIED: dict[tuple[int, int, int, int], Integrity] = {}
+
+
+def _header_library(stream: BinaryIO) -> str:
+    """The library named in the header record right after the magic ('' if there is none to read); the stream is
+    left at the first record."""
+    start = stream.tell()
+    try:
+        head = stream.read(9)
+        if len(head) == 9:
+            opcode, length = _RECORD.unpack(head)
+            if opcode == OP_HEADER and length <= MAX_DEFINITION:
+                return str(_read_with(Header, stream.read(length)).library)
+    except Exception:  # noqa: BLE001 - a damaged header: the walk reports it
+        pass
+    finally:
+        stream.seek(start)
+    return ""
 
 
 def _free_id(wanted: int, taken: dict[int, Any]) -> int:
