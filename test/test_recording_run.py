@@ -14,6 +14,7 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from gdls_ik.recording.file_writer import is_locked
@@ -443,3 +444,30 @@ def test_messages_whose_file_lost_their_channel_record_are_counted_in_a_problem(
     (note,) = [p for p in recording.problems if "not attributed" in p]
     lost = int(note.split()[0])
     assert lost > 0 and recording.topics["/twist_cmd"].count >= 5
+    assert not any("unknown channels" in p for p in recording.problems), recording.problems  # said once
+
+
+@pytest.mark.parametrize("late", ["started with", "added"])
+def test_a_channel_whose_first_message_comes_late_never_takes_the_folder_over_the_cap(tmp_path, late):
+    """A MarkerArray channel (a 9 kB schema) whose first message comes after many twists — one the run started
+    with, or one added as it went. Before, its records joined the file's bound only with that message, after the
+    cap had been checked for the message alone (the folder went 4.5 kB over, health ok), and an added topic took
+    1024 bytes of the budget for them."""
+    markers = "visualization_msgs/msg/MarkerArray"
+    spec = TopicSpec("/markers", markers, message_definition(markers))
+    twist = _twist(1)
+    for k in range(0, 400, 13):
+        folder = tmp_path / f"{late.split()[0]}_{k}"
+        folder.mkdir()
+        (folder / "other.mcap").write_bytes(b"x" * 80_000)  # another run's: counted, never removed
+        topics = {**TOPICS, "markers": spec} if late == "started with" else TOPICS
+        run = RunWriter.start(
+            folder, "run.mcap", topics, {"robot": "irb2000"}, chunk_size=4096, compression="none", max_total_size=100_000
+        )
+        for j in range(k):
+            run.record("twist_cmd", twist, 10 + j)
+        if late == "added":
+            run.add_topic("markers", spec)
+        run.record("markers", b"\x00\x01\x00\x00" + bytes(36), 10**6)
+        run.close()
+        assert _folder_bytes(folder) <= 100_000, (k, _folder_bytes(folder), run.health)

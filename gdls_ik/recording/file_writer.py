@@ -8,8 +8,8 @@ record altered after writing.
 
 **Why the SDK's writer, not the ``mcap`` Python package's.** ``foxglove.open_mcap`` (the ``foxglove-sdk``
 wheel, MIT) is the ``mcap`` project's Rust writer (``mcap-rust``, named in every file's header) bound for Python:
-a message costs one call (~1.5 µs) where ``mcap.writer.Writer.add_message`` runs ~5 µs of Python in a tight
-loop and 11–13 µs at a node's 1 kHz pace (``bench/recording_write.py``). What it fixes itself: a schema and a
+a message costs one call (1.5–2.2 µs back to back) where ``mcap.writer.Writer.add_message`` runs 4–6.8 µs of
+Python, and 12–14 µs at a node's 1 kHz pace (``bench/recording_write.py``). What it fixes itself: a schema and a
 channel record go into the file with the channel's first message (a topic never published has none), channel
 ids follow that order, each file's sequence numbers start at 1, and ``publish_time`` is the ``log_time``
 (a stamped message keeps its stamp in its bytes). The review's scan matches channels across a run's files
@@ -180,7 +180,9 @@ class RecordingFile:
             written = self._file.tell()
         except (OSError, ValueError):
             written = 0
-        records = self.message_bytes + self._written_definitions
+        # Every channel's records count as to come until a flush after its first message: a cap checked before a
+        # channel's first message must have them in the bound already.
+        records = self.message_bytes + self._definitions
         chunk = self.chunk_size + self._largest + MESSAGE_OVERHEAD + self._definitions  # a chunk's most
         pending = min(records - self._flushed_at, chunk)
         chunks = records // self.chunk_size + self._flushes + 1

@@ -172,8 +172,8 @@ def read_recording(path: str | Path) -> Recording:
             topic.log_times.append(int(block.log_time[i]))
             topic.publish_times.append(int(block.publish_time[i]))
             topic.data.append(block.message(i))
-    if unknown:
-        scanner.problems.append(f"{unknown} message(s) on unknown channels skipped")
+    if unknown > scanner.unattributed:  # the scan's problems count those it could not attribute
+        scanner.problems.append(f"{unknown - scanner.unattributed} message(s) on unknown channels skipped")
     for channel_id, channel in scanner.channels.items():  # channels without messages are topics too
         if channel_id not in by_channel:
             schema = scanner.schemas.get(channel.schema_id)

@@ -288,7 +288,7 @@ class RunWriter:
         for key, spec in self._topics.items():
             if key not in self.channels:
                 self.channels[key] = writer.add_channel(spec.topic, spec.message_type, spec.definition)
-                self._budget -= 1024  # its records
+                self._budget = -1  # its records (a MarkerArray's schema is 9 kB): the folder looked at again first
 
     def _refused(self, key: str, data: bytes, log_time: int) -> bytes:
         spec = self._topics[key]

@@ -474,6 +474,7 @@ class Scanner:
         block = self._without_repeats(block, block.at_any_offset("<u4")[at + 9 + 2].astype(np.int64))
         if not len(block):
             return None
+        self.unattributed += int(np.count_nonzero(block.channel >= _UNKNOWN_CHANNEL))
         log_times = block.log_time
         self._close_pending(int(log_times.min()))
         self._last_end_ns = max(self._last_end_ns, int(log_times.max()))
@@ -486,9 +487,7 @@ class Scanner:
         if self._file_legacy:
             mapping = {**self._legacy_channels, **mapping}
         table = np.array([mapping.get(int(i), _UNKNOWN_CHANNEL + int(i)) for i in found], dtype=np.int64)
-        channels = table[inverse.reshape(-1)]
-        self.unattributed += int(np.count_nonzero(channels >= _UNKNOWN_CHANNEL))
-        return channels
+        return table[inverse.reshape(-1)]
 
     def _without_repeats(self, block: Block, sequence: NDArray[np.int64]) -> Block:
         """``block`` without the messages whose sequence number (> 0: numbered) is at most the highest one

@@ -13,6 +13,7 @@ and the note says ``failed: why`` (unless ``recording.required``, checked at con
 from __future__ import annotations
 
 import collections
+import contextlib
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -194,12 +195,13 @@ class IkRecording:
         """The run finished (summary and footer); its note and drops stay for diagnostics. The flush timer is
         cancelled, not destroyed: rclpy's destroy can block while an executor holds the timer, and a stop must
         finish the file promptly (the node's destroy_node takes it, under the exit watchdog)."""
-        if self._flush_timer is not None:
-            self._flush_timer.cancel()
         recorder, self.recorder = self.recorder, None
         if recorder is not None:
             recorder.close()
             self.off_note = recorder.note
+        if self._flush_timer is not None:
+            with contextlib.suppress(Exception):  # the node already destroyed: nothing left to cancel
+                self._flush_timer.cancel()
 
     def reset(self) -> None:
         """Back to no recording (a managed node's cleanup): the next configure starts a new run."""
