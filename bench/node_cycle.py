@@ -4,7 +4,7 @@
 
 Each configuration runs in its own process, interleaved round by round: a twist every cycle and a new joint
 state every cycle (bench/node_latency.py's hard row) or every tenth, recording on or off. Prints the best round's
-µs a cycle, of the cycle's thread (wall) and of the process's CPU (the recording's writer thread included).
+µs a cycle, of the cycle's thread (wall) and of the process's CPU (every thread).
 The joint states differ from one another (a moving arm), but in the row of an arm at rest. There is one path
 (the kernel for FK, J and the solve; the Python cycle; no compiled twin to compare against); the node's CPU
 against a relay over DDS is bench/node_latency.py's.
@@ -33,7 +33,7 @@ CONFIGS = [  # (joint state every k-th cycle, recording; a negative k: the same 
 
 def worker(every: int, recording: bool, cycles: int) -> tuple[float, float]:
     """µs a cycle of one round, in this process: the cycle's wall time (the callbacks' thread) and the process's
-    CPU time (every thread: the recording's writer too, its queue drained and the file finished at the end)."""
+    CPU time (every thread; the recording's file finished at the end)."""
     import rclpy
     from builtin_interfaces.msg import Time
     from geometry_msgs.msg import Twist
