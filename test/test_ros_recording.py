@@ -654,3 +654,24 @@ def test_the_node_flushes_its_recording_every_flush_period_while_it_runs(ros, tm
             for transition in (node.trigger_deactivate, node.trigger_cleanup, node.trigger_configure, node.trigger_activate):
                 assert transition() == TransitionCallbackReturn.SUCCESS
     node.close()
+
+
+def test_a_node_configured_again_keeps_one_raw_subscription_a_recorded_only_topic(ros, tmp_path):
+    """Each run subscribed raw to ee_pose and /parameter_events and no cleanup destroyed them: a node taken
+    through cleanup and configure three times had 6 subscriptions more, each ee_pose handed to every old one."""
+    from rclpy.lifecycle import TransitionCallbackReturn
+
+    node = ros.add(IkNode(overrides={"robot": "irb2000", "rate_hz": 50.0, "recording.folder": str(tmp_path)}, **ros.kwargs()))
+    _, _, pose_pub = _input_publishers(ros)
+    robot = load_robot("irb2000")
+    before = len(list(node.subscriptions))
+    for _ in range(3):
+        for transition in (node.trigger_deactivate, node.trigger_cleanup, node.trigger_configure, node.trigger_activate):
+            assert transition() == TransitionCallbackReturn.SUCCESS
+    assert len(list(node.subscriptions)) == before
+    pose_channel = node.recorder.channels["ee_pose"]
+    pose_pub.publish(pose_message(robot.forward(np.array(Q)), "base_link", 0))
+    assert ros.spin_until(lambda: node.recorder.counts[pose_channel] == 1)  # the new run's subscription records
+    ros.spin_for(0.05)
+    assert node.recorder.counts[pose_channel] == 1
+    node.close()

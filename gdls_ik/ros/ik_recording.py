@@ -22,6 +22,7 @@ import yaml
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 
 from gdls_ik.exceptions import InvalidParameterError
@@ -100,6 +101,7 @@ class IkRecording:
         self.dropped = 0  # backlog drops (the total goes on over a cleanup and configure)
         self.backlog: collections.deque[tuple[str, bytes, int | None]] = collections.deque(maxlen=RECORD_BACKLOG)
         self._flush_timer: Timer | None = None  # every recording.flush_period while a run records
+        self._finished_subscriptions: list[Subscription] = []  # a closed run's, until the cleanup destroys them
 
     def prepare(self) -> None:
         """The ``ik_parameters`` metadata dumped from ``values`` if a change made it stale (at configure: out of
@@ -199,10 +201,16 @@ class IkRecording:
         if recorder is not None:
             recorder.close()
             self.off_note = recorder.note
+            self._finished_subscriptions += recorder.subscriptions
         if self._flush_timer is not None:
             with contextlib.suppress(Exception):  # the node already destroyed: nothing left to cancel
                 self._flush_timer.cancel()
 
     def reset(self) -> None:
-        """Back to no recording (a managed node's cleanup): the next configure starts a new run."""
+        """Back to no recording (a managed node's cleanup): the next configure starts a new run. The closed run's
+        raw subscriptions are destroyed here, not at close: a stop on a signal finishes the file and leaves
+        destroying to the node's destroy_node (under the exit watchdog)."""
         self.path, self.off_note = None, "off"
+        for subscription in self._finished_subscriptions:
+            self._node.destroy_subscription(subscription)
+        self._finished_subscriptions = []

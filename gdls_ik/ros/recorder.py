@@ -24,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 
 from gdls_ik.recording.format import REFUSED_TOPIC
 from gdls_ik.recording.run import Health, RunWriter, TopicSpec
@@ -45,6 +46,7 @@ class RunRecorder:
         self.run = run
         self.path = run.path
         self._lock = threading.Lock()  # one writer at a time, should a multi-threaded executor spin the node
+        self.subscriptions: list[Subscription] = []  # the raw ones of the recorded-only topics
 
     @classmethod
     def start(
@@ -100,7 +102,7 @@ class RunRecorder:
             return run.error
         recorder = cls(node, run)
         for key, (topic, message_type) in subscribed.items():
-            node.create_subscription(message_type, topic, recorder._writes(key), depth, raw=True)
+            recorder.subscriptions.append(node.create_subscription(message_type, topic, recorder._writes(key), depth, raw=True))
         return recorder
 
     @property
