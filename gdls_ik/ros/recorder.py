@@ -6,14 +6,14 @@ rosbag2 writes them), subscribes raw to what it records beyond the node's own me
 :class:`~gdls_ik.recording.run.RunWriter` (files, splitting, cap, ownership, health) on the calling thread: the
 cycle records its inputs and outputs after it has published (~2 µs a message: the writer is mcap-rust); its
 owner flushes it every ``recording.flush_period`` (ik_node: a timer of the node's, :mod:`gdls_ik.ros.ik_recording`).
-Data arrive already serialized (raw subscriptions, or the bytes the node
-publishes): recording costs no (de)serialization.
+Data arrive already serialized (raw subscriptions, or the bytes the node publishes): recording costs no
+(de)serialization.
 
 **Why on the cycle's thread, not a thread of its own.** Python threads share one interpreter lock, so a writer
-thread moves no work off the process; handing each cycle's messages over and waking the thread cost more than
-writing them (``bench/recording_write.py``, paced at 1 kHz, one run). What a thread kept out of the cycle —
-a chunk's compression (~0.2–0.6 ms per 64 KiB of messages, every ~100 cycles), a split's summary — is behind the
-cycle's publish either way: the next cycle starts that much later.
+thread moves no work off the process, and handing each cycle's messages over and waking the thread added ~2 µs
+a message (8.6–10.5 against 6.6–8.4 µs paced at 1 kHz, ``bench/recording_write.py``, one run). What a thread kept
+out of the cycle — a chunk's compression (~0.2–0.6 ms per 64 KiB of messages, every ~100 cycles), a split's
+summary — is behind the cycle's publish either way: the next cycle starts that much later.
 """
 
 from __future__ import annotations
