@@ -367,6 +367,22 @@ def test_a_run_whose_files_number_their_channels_differently_reads_as_one_channe
     assert twists == states == list(range(12))
 
 
+def _damage_first_chunk_and_tear(path: Path) -> None:
+    """A byte of the file's first chunk's records flipped (its CRC fails), and its last third cut off (torn: no
+    summary to take the channels from)."""
+    import struct
+
+    data = bytearray(path.read_bytes())
+    at = 8
+    while True:
+        opcode, length = struct.unpack_from("<BQ", data, at)
+        if opcode == 0x06:
+            data[at + 9 + length - 5] ^= 0xFF
+            break
+        at += 9 + length
+    path.write_bytes(bytes(data[: len(data) * 2 // 3]))
+
+
 def _legacy_file(path: Path, index: int, first: int, count: int) -> None:
     """A file of a split run as the Python writer before mcap-rust wrote it: library ``gdls_ik <version>``, the
     same channel ids in every file (registered in one order, in its first chunk), sequence numbers going on."""
@@ -393,20 +409,11 @@ def test_an_earlier_writers_run_whose_later_file_lost_its_channel_records_keeps_
     """The Python writer before mcap-rust gave a channel one id in every file of a run; a torn later file whose
     first chunk (its channel records) is damaged: its other chunks' messages take the ids' topics in the earlier
     files, as they did before the scan matched channels by topic file by file (then they went to no topic)."""
-    import struct
 
     _legacy_file(tmp_path / "old.mcap", 0, 0, 50)
     second = tmp_path / "old_0001.mcap"
     _legacy_file(second, 1, 50, 50)
-    data = bytearray(second.read_bytes())
-    at = 8
-    while True:  # the first chunk: a byte of its records flipped (its CRC fails), then the file torn
-        opcode, length = struct.unpack_from("<BQ", data, at)
-        if opcode == 0x06:
-            data[at + 9 + length - 5] ^= 0xFF
-            break
-        at += 9 + length
-    second.write_bytes(bytes(data[: len(data) * 2 // 3]))
+    _damage_first_chunk_and_tear(second)
     recording = read_recording(tmp_path / "old.mcap")
     assert len(recording.files) == 2 and recording.damage
     twists = [round(m.linear.x * 1e4) for m in recording.messages("/twist_cmd")]
@@ -419,7 +426,6 @@ def test_an_earlier_writers_run_whose_later_file_lost_its_channel_records_keeps_
 def test_messages_whose_file_lost_their_channel_record_are_counted_in_a_problem(tmp_path):
     """A later file of a run torn, and the chunk holding its channels' records damaged: its other messages
     belong to no topic. Before, they were dropped without a word in the scan's problems (the review said nothing)."""
-    import struct
 
     run = _start(tmp_path, max_duration=60.0)
     for k in range(5):
@@ -431,15 +437,7 @@ def test_messages_whose_file_lost_their_channel_record_are_counted_in_a_problem(
         run.record("twist_cmd", _twist(k), 1_000 + k)
     run.close()
     second = run.files[1]
-    data = bytearray(second.read_bytes())
-    at = 8
-    while True:
-        opcode, length = struct.unpack_from("<BQ", data, at)
-        if opcode == 0x06:
-            data[at + 9 + length - 5] ^= 0xFF
-            break
-        at += 9 + length
-    second.write_bytes(bytes(data[: len(data) * 2 // 3]))
+    _damage_first_chunk_and_tear(second)
     recording = read_recording(run.path)
     (note,) = [p for p in recording.problems if "not attributed" in p]
     lost = int(note.split()[0])
