@@ -284,3 +284,36 @@ def test_with_status_decimation_a_change_of_command_kind_is_published_at_once(ro
     sent = [status.due(StatusCode.OK, twist) for _ in range(5)] + [status.due(StatusCode.OK, pose)]
     sent += [status.due(StatusCode.OK, pose) for _ in range(3)] + [status.due(StatusCode.OK, twist)]
     assert sent == [True, False, False, False, False, True, False, False, False, True]
+
+
+def test_a_recording_that_raises_inside_stops_and_every_cycle_still_publishes(ros, clock, tmp_path):
+    """A failure the run does not catch itself (here its writes raise): the recording stops with the reason, and
+    the cycles, the raw subscriptions' callbacks and the flush timer go on without it. Before, with the recording
+    on the cycle's thread, it reached the callers: an inactive node's cycle, a recorded-only topic's callback and
+    the flush timer have no guard of their own, and would have raised into the executor."""
+    overrides = {"robot": "irb2000", "rate_hz": 1 / PERIOD, "recording.folder": str(tmp_path)}
+    node = ros.add(IkNode(overrides=overrides, **ros.kwargs()))
+    node.own_the_clock()
+    recorder = node.recorder
+    assert recorder is not None and node._output is not None
+    sent: list[bytes] = []
+    publish = node._output.publisher.publish
+    node._output.publisher.publish = lambda data: (sent.append(data), publish(data))
+
+    def broken(*_args: object) -> None:
+        raise RuntimeError("a bug in the recorder")
+
+    recorder.run.record = broken  # type: ignore[method-assign]
+    recorder.run.record_all = broken  # type: ignore[method-assign]
+    state = serialize_message(JointState(name=NAMES, position=GENERIC))
+    for _ in range(5):
+        node._on_joint_state(state)
+        before = len(sent)
+        node._run_cycle(clock.now)
+        assert len(sent) == before + 1  # every cycle published
+        clock.now += PERIOD
+    recorder._writes("ee_pose")(b"\x00\x01\x00\x00" + bytes(60))  # a raw callback: no exception
+    recorder.flush()
+    assert not recorder.health.ok and "a bug in the recorder" in str(recorder.health)
+    assert not node.recording.backlog
+    node.close()

@@ -149,20 +149,38 @@ class RunRecorder:
     def record(self, key: str, data: bytes, log_time: int | None = None) -> None:
         """Record one serialized message of topic ``key`` received (or sent) at ``log_time`` ns (default: now)."""
         with self._lock:
-            self.run.record(key, data, log_time)
+            try:
+                self.run.record(key, data, log_time)
+            except Exception as error:  # noqa: BLE001 - see _failed
+                self._failed(error)
 
     def record_all(self, pending: collections.deque[tuple[str, bytes, int | None]]) -> None:
         """Record and remove every (topic key, serialized message, log_time ns or None: now) of ``pending``, in
         order: what a cycle received and sent, in one call."""
         with self._lock:
-            self.run.record_all(pending)
+            try:
+                self.run.record_all(pending)
+            except Exception as error:  # noqa: BLE001 - see _failed
+                pending.clear()
+                self._failed(error)
 
     def flush(self) -> None:
         """Close the chunk in progress and hand it to the OS; split the file when it is due."""
         with self._lock:
-            self.run.flush()
+            try:
+                self.run.flush()
+            except Exception as error:  # noqa: BLE001 - see _failed
+                self._failed(error)
 
     def close(self) -> None:
         """Finish the file (summary and footer); called once, on SIGINT/SIGTERM or the node's cleanup."""
         with self._lock:
-            self.run.close()
+            try:
+                self.run.close()
+            except Exception as error:  # noqa: BLE001 - see _failed
+                self._failed(error)
+
+    def _failed(self, error: Exception) -> None:
+        """A failure the run did not catch itself (a bug, not the disk): the recording stops, said once, and the
+        caller — a cycle, a subscription's callback, a timer — goes on, as it would beside a full disk."""
+        self.run.fail(f"recording failed: {error!r}")
