@@ -156,15 +156,13 @@ def read_recording(path: str | Path) -> Recording:
     files = run_files(path)
     scanner = Scanner(files)
     by_channel: dict[int, Topic] = {}
-    unknown = 0
     for block in scanner.blocks():
         for i in range(len(block)):
             channel_id = int(block.channel[i])
             topic = by_channel.get(channel_id)
             if topic is None:
                 channel = scanner.channels.get(channel_id)
-                if channel is None:
-                    unknown += 1
+                if channel is None:  # its file lost the channel's record: the scan's problems count it
                     continue
                 schema = scanner.schemas.get(channel.schema_id)
                 name = schema.name if schema else ""
@@ -172,8 +170,6 @@ def read_recording(path: str | Path) -> Recording:
             topic.log_times.append(int(block.log_time[i]))
             topic.publish_times.append(int(block.publish_time[i]))
             topic.data.append(block.message(i))
-    if unknown > scanner.unattributed:  # the scan's problems count those it could not attribute
-        scanner.problems.append(f"{unknown - scanner.unattributed} message(s) on unknown channels skipped")
     for channel_id, channel in scanner.channels.items():  # channels without messages are topics too
         if channel_id not in by_channel:
             schema = scanner.schemas.get(channel.schema_id)

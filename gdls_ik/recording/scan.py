@@ -25,8 +25,8 @@ matched by topic, message encoding and schema; :attr:`Scanner.channels` and :att
 A message whose channel record its file lost (a damaged chunk, no usable summary) is on an id no channel
 has (above 0xFFFF), counted in a problem, never guessed from another file — but in files of the Python writer
 before it (header library ``gdls_ik …``), which gave a channel the same id in every file of a run and numbered
-its messages on across them: there an id the file lost takes the id's topic in the run's earlier such files, and
-the repeat check goes on across them.
+its messages on across them: consecutive such files share one mapping of ids and one repeat check, so an id a
+file lost takes its topic in the earlier files.
 
 It is one module of ~500 lines because it is one pass: the record walk, the chunk checks, the forward resync
 after damage and the per-channel sequence check all move one file position and one set of seen sequences.
@@ -163,14 +163,12 @@ class Scanner:
         self._trust_metadata = True
         self._last_sequence: dict[int, int] = {}  # channel → the highest sequence number read on it in this file
         self.repeated = 0
-        # The current file's ids → the run's (see the module docstring), and the run's by what they are.
+        # The current file's ids → the run's (the earlier writer's consecutive files: theirs), the run's by what they are.
         self._file_schemas: dict[int, int] = {}
         self._file_channels: dict[int, int] = {}
         self._schema_ids: dict[tuple[str, str, bytes], int] = {}
         self._channel_ids: dict[tuple[str, str, int], int] = {}
         self._file_legacy = False  # the current file is the earlier writer's (see the module docstring)
-        self._legacy_channels: dict[int, int] = {}  # its files' channel ids → the run's
-        self._legacy_schemas: dict[int, int] = {}
         self.unattributed = 0  # messages on an id their file has no channel record of
 
     @property
@@ -188,9 +186,8 @@ class Scanner:
                     continue
                 size = os.fstat(stream.fileno()).st_size
                 legacy = _header_library(stream).startswith(LEGACY_LIBRARY)
-                self._file_schemas, self._file_channels = {}, {}
-                if not (legacy and self._file_legacy):  # sequence numbers restart with each file of mcap-rust
-                    self._last_sequence = {}
+                if not (legacy and self._file_legacy):  # mcap-rust numbers each file's channels and sequences
+                    self._file_schemas, self._file_channels, self._last_sequence = {}, {}, {}
                 self._file_legacy = legacy
                 use_summary = self._check(stream, size, path)
                 if use_summary:
@@ -312,15 +309,10 @@ class Scanner:
                     run_id = self._schema_ids[what] = _free_id(schema.id, self.schemas)
                     self.schemas[run_id] = Schema(id=run_id, name=schema.name, encoding=schema.encoding, data=schema.data)
                 self._file_schemas[schema.id] = run_id
-                if self._file_legacy:
-                    self._legacy_schemas[schema.id] = run_id
         elif opcode == OP_CHANNEL:
             channel = _read_with(Channel, body)
             if channel.id not in self._file_channels:
-                schemas = self._file_schemas
-                if self._file_legacy and channel.schema_id not in schemas:
-                    schemas = self._legacy_schemas
-                schema_id = schemas.get(channel.schema_id, 0) if channel.schema_id else 0
+                schema_id = self._file_schemas.get(channel.schema_id, 0) if channel.schema_id else 0
                 key = (channel.topic, channel.message_encoding, schema_id)
                 run_id = self._channel_ids.get(key)
                 if run_id is None:
@@ -333,8 +325,6 @@ class Scanner:
                         schema_id=schema_id,
                     )
                 self._file_channels[channel.id] = run_id
-                if self._file_legacy:
-                    self._legacy_channels[channel.id] = run_id
         elif opcode == OP_METADATA:
             record = _read_with(Metadata, body)
             trusted = self._trust_metadata
@@ -484,8 +474,6 @@ class Scanner:
         """The run's channel ids of a file's (``_UNKNOWN_CHANNEL + id`` for one the file has no record of)."""
         found, inverse = np.unique(ids, return_inverse=True)
         mapping = self._file_channels
-        if self._file_legacy:
-            mapping = {**self._legacy_channels, **mapping}
         table = np.array([mapping.get(int(i), _UNKNOWN_CHANNEL + int(i)) for i in found], dtype=np.int64)
         return table[inverse.reshape(-1)]
 
